@@ -22,16 +22,12 @@ from typing import Callable
 import numpy as np
 
 from .contact import LAW_CODES
+from .kinematics import Kinematics, rotation_joint
 from .model import GearTrain, Mesh
 from .tables import PeriodicTable, periodic_table_from_arrays
 
 _CHECK_SAMPLES = 3
 _CONSTANT_RTOL = 1e-10
-
-
-def _pinocchio():
-    import pinocchio
-    return pinocchio
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,105 +131,6 @@ class System:
         return x
 
 
-def pinocchio_configuration(neutral: np.ndarray, idx_q: np.ndarray, nq: np.ndarray,
-                            q: np.ndarray) -> np.ndarray:
-    """Pinocchio's q from our joint coordinates: one coordinate per revolute or prismatic
-    joint, (cos, sin) for a continuous one."""
-    qp = np.array(neutral, float)
-    one = nq == 1
-    qp[idx_q[one]] = q[one]
-    two = ~one
-    qp[idx_q[two]] = np.cos(q[two])
-    qp[idx_q[two] + 1] = np.sin(q[two])
-    return qp
-
-
-class _Kinematics:
-    """A Pinocchio model with our joint order and the q <-> pinocchio-q mapping."""
-
-    def __init__(self, train: GearTrain):
-        pin = _pinocchio()
-        self.pin = pin
-        self.model = pin.buildModelFromXML(train.urdf)
-        self.model.gravity.linear = np.array(train.gravity, float)
-        self.data = self.model.createData()
-        names = [j.name for j in train.joints]
-        self.perm = np.zeros(len(names), int)
-        self.idx_q = np.zeros(len(names), int)
-        self.nq = np.zeros(len(names), int)
-        for i, name in enumerate(names):
-            if not self.model.existJointName(name):
-                raise KeyError(name)
-            jid = self.model.getJointId(name)
-            joint = self.model.joints[jid]
-            self.perm[i], self.idx_q[i], self.nq[i] = joint.idx_v, joint.idx_q, joint.nq
-        self.names = names
-
-    @classmethod
-    def from_system(cls, sys: "System") -> "_Kinematics":
-        """Rebuild the Pinocchio model for a configuration-dependent system."""
-        self = cls.__new__(cls)
-        pin = _pinocchio()
-        self.pin = pin
-        self.model = pin.buildModelFromXML(sys.urdf)
-        self.model.gravity.linear = np.array(sys.gravity, float)
-        self.data = self.model.createData()
-        self.perm, self.idx_q, self.nq = sys.pin_perm, sys.pin_index_q, sys.pin_nq
-        self.names = list(sys.joint_names)
-        return self
-
-    def velocity_force(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Coriolis and centrifugal generalized forces C(q, v) v (gravity excluded)."""
-        pin = self.pin
-        vp = np.zeros(self.model.nv)
-        vp[self.perm] = v
-        g = pin.computeGeneralizedGravity(self.model, self.data, self.configuration(q))
-        nle = pin.nonLinearEffects(self.model, self.data, self.configuration(q), vp)
-        return (np.asarray(nle) - np.asarray(g))[self.perm]
-
-    def configuration(self, q: np.ndarray) -> np.ndarray:
-        """Pinocchio configuration for our joint coordinates (angles unwrapped)."""
-        return pinocchio_configuration(self.pin.neutral(self.model), self.idx_q, self.nq, q)
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        upper = np.triu(self.pin.crba(self.model, self.data, self.configuration(q)))
-        full = upper + np.triu(upper, 1).T
-        return full[np.ix_(self.perm, self.perm)]
-
-    def gravity_force(self, q: np.ndarray) -> np.ndarray:
-        g = self.pin.computeGeneralizedGravity(self.model, self.data, self.configuration(q))
-        return -np.asarray(g)[self.perm]
-
-    def frame_jacobian(self, q: np.ndarray, link: str) -> tuple[np.ndarray, np.ndarray]:
-        """(origin in world, 6 x nv world-aligned Jacobian in our dof order) of a link."""
-        pin = self.pin
-        qp = self.configuration(q)
-        pin.computeJointJacobians(self.model, self.data, qp)
-        pin.updateFramePlacements(self.model, self.data)
-        fid = self.model.getFrameId(link)
-        J = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
-        return self.data.oMf[fid].translation.copy(), np.asarray(J)[:, self.perm]
-
-
-def _rotation_joint(train: GearTrain, link: str) -> str | None:
-    """The nearest rotational joint between ``link`` and the root (through fixed joints:
-    a compound idler's second gear turns with the first)."""
-    by_child = {j.child: j for j in train.joints}
-    fixed = {child: parent for _, parent, child in train.fixed_joints}
-    current = link
-    for _ in range(len(by_child) + len(fixed) + 1):
-        if current in by_child:
-            joint = by_child[current]
-            if joint.is_rotational:
-                return joint.name
-            current = joint.parent
-        elif current in fixed:
-            current = fixed[current]
-        else:
-            return None
-    return None
-
-
 @dataclass(frozen=True)
 class _GearEnd:
     origin: np.ndarray
@@ -245,7 +142,7 @@ class _GearEnd:
 
 def _gear_end(train, kin, q, mesh, link, fail) -> _GearEnd:
     gears = {g.link: g for g in train.gears}
-    joint = _rotation_joint(train, link)
+    joint = rotation_joint(train, link)
     if joint is None:
         raise fail(f"mesh '{mesh.name}': gear '{link}' has no revolute or continuous joint to "
                    f"turn on", mesh.line)
@@ -284,7 +181,7 @@ def _flank_row(mesh: Mesh, a: _GearEnd, b: _GearEnd, n: np.ndarray, fail,
     return row_a - row_b
 
 
-def _mesh_rows(train: GearTrain, kin: _Kinematics, q: np.ndarray,
+def _mesh_rows(train: GearTrain, kin: Kinematics, q: np.ndarray,
                fail: Callable[[str, int | None], Exception], check: bool = True
                ) -> tuple[np.ndarray, np.ndarray]:
     """Line-of-action Jacobian rows of the meshes, drive and back flank. The lines are fixed
@@ -338,7 +235,7 @@ def resolve_meshes(train: GearTrain, fail: Callable[[str, int | None], Exception
     if not pending:
         return train
     from .gears import GearPair
-    kin = _Kinematics(train)
+    kin = Kinematics(train)
     nv = len(kin.names)
     q0 = np.zeros(nv)
     for name, value in train.initial_position:
@@ -447,7 +344,7 @@ def build_system(train: GearTrain, fail: Callable[[str, int | None], Exception] 
 
         def fail(message, line):
             return ModelError(message, train.path, line)
-    kin = _Kinematics(train)
+    kin = Kinematics(train)
     nv = len(train.joints)
     names = tuple(j.name for j in train.joints)
     index = {n: i for i, n in enumerate(names)}
@@ -501,7 +398,7 @@ def build_system(train: GearTrain, fail: Callable[[str, int | None], Exception] 
     nm = len(elements)
     cam_dof = np.array([index[c.cam.joint] if c.cam else -1 for c in contacts], int)
     cam_dof = np.concatenate([np.full(len(train.meshes), -1, int), cam_dof])
-    kvar_dof = np.array([index[_rotation_joint(train, m.gear_a)]
+    kvar_dof = np.array([index[rotation_joint(train, m.gear_a)]
                          if m.stiffness_variation is not None else -1 for m in train.meshes]
                         + [-1] * len(contacts), int)
 

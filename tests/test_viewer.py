@@ -23,7 +23,7 @@ import pytest
 
 import engine_model as em
 from engine_model.errors import EngineModelError
-from engine_model.viewer import geometry, scene as scene_mod
+from engine_model.viewer import flashes, geometry, layout, motion, scene as scene_mod
 
 ROOT = Path(__file__).resolve().parents[1]
 IDLER = ROOT / "urdf" / "idler_6dof.urdf"
@@ -310,14 +310,14 @@ def test_exaggeration_multiplies_the_mesh_deflection_and_keeps_the_rigid_rotatio
     rot = np.array([u == "rad" for u in run.joint_units])
     w = np.where(rot, 1.0, 0.0)
     assert np.abs(G @ omega).max() < 1e-9 * np.abs(omega).max()
-    shown = scene_mod.shown_coordinates(q, q0, omega, rot, w, 30.0)
+    shown = motion.shown_coordinates(q, q0, omega, rot, w, 30.0)
     d, d_shown = (q - q0) @ G.T, (shown - q0) @ G.T
     assert d_shown == pytest.approx(30.0 * d, abs=1e-12)
     # the rigid part (the train turning as a whole) is not exaggerated
     t = np.linspace(0.0, 0.1, 7)
     rigid = q0 + np.outer(t, omega)
-    assert scene_mod.shown_coordinates(rigid, q0, omega, rot, w, 30.0) == pytest.approx(rigid)
-    assert scene_mod.shown_coordinates(q, q0, omega, rot, w, 1.0) == pytest.approx(q, abs=1e-12)
+    assert motion.shown_coordinates(rigid, q0, omega, rot, w, 30.0) == pytest.approx(rigid)
+    assert motion.shown_coordinates(q, q0, omega, rot, w, 1.0) == pytest.approx(q, abs=1e-12)
 
 
 def test_hermite_interpolation_is_exact_for_a_cubic() -> None:
@@ -325,21 +325,21 @@ def test_hermite_interpolation_is_exact_for_a_cubic() -> None:
     y = (t ** 3 - 2 * t)[:, None]
     dy = (3 * t ** 2 - 2)[:, None]
     tq = np.linspace(0, 1, 23)
-    assert scene_mod.hermite(t, y, dy, tq)[:, 0] == pytest.approx(tq ** 3 - 2 * tq, abs=1e-13)
+    assert motion.hermite(t, y, dy, tq)[:, 0] == pytest.approx(tq ** 3 - 2 * tq, abs=1e-13)
 
 
 def test_automatic_slowdown_shows_at_most_a_third_of_a_tooth_per_frame() -> None:
     # 450 teeth/s (30 teeth at 900 rpm) at 30 frames/s needs 45: the next 1-2-5 value is 50
-    assert scene_mod.auto_slowdown(450.0, 30) == 50.0
-    assert scene_mod.auto_slowdown(5.0, 30) == 1.0
-    assert scene_mod.auto_slowdown(90.0, 30) == 10.0     # exactly 1/3 tooth at 10
+    assert motion.auto_slowdown(450.0, 30) == 50.0
+    assert motion.auto_slowdown(5.0, 30) == 1.0
+    assert motion.auto_slowdown(90.0, 30) == 10.0     # exactly 1/3 tooth at 10
 
 
 def test_a_flash_starts_at_its_impact_and_decays() -> None:
     t = np.array([0.9, 1.0, 1.1, 1.2])
-    out = scene_mod.flash_intensity(t, np.array([1.0]), np.array([0.8]), decay=0.1)
+    out = flashes.flash_intensity(t, np.array([1.0]), np.array([0.8]), decay=0.1)
     assert out == pytest.approx([0.0, 0.8, 0.8 * np.exp(-1), 0.8 * np.exp(-2)])
-    assert scene_mod.flash_strength(np.array([0.0, 0.25, 1.0, 4.0]), 1.0) == pytest.approx(
+    assert flashes.flash_strength(np.array([0.0, 0.25, 1.0, 4.0]), 1.0) == pytest.approx(
         [0.2, 0.5, 1.0, 1.0])
 
 
@@ -472,7 +472,7 @@ def test_play_command_serves_on_loopback_and_the_page_shows_the_gears(
         img = devtools_screenshot(chromium, url + "#t=0.02&overlay=0&controls=0",
                                   tmp_path / "live.png")
         assert drawn_fraction(img) > 0.15
-        for colour in scene_mod.GEAR_COLOURS[:3]:
+        for colour in layout.GEAR_COLOURS[:3]:
             assert colour_fraction(img, colour) > 0.02
     finally:
         proc.send_signal(signal.SIGTERM)
@@ -500,9 +500,9 @@ def test_exported_page_draws_turning_gears_and_flashes_offline(idler_run, chromi
                                     f"&controls=0", tmp_path / f"{name}.png")
     for img in pictures.values():
         assert drawn_fraction(img) > 0.15                        # not blank
-        for colour in scene_mod.GEAR_COLOURS[:3]:               # gear1, idler, gear3
+        for colour in layout.GEAR_COLOURS[:3]:               # gear1, idler, gear3
             assert colour_fraction(img, colour) > 0.02
-    drive_colour = scene_mod.FLANK_COLOURS["drive"]
+    drive_colour = flashes.FLANK_COLOURS["drive"]
     assert colour_fraction(pictures["lit"], drive_colour, min_sat=0.6) > 2e-4
     assert colour_fraction(pictures["dark"], drive_colour, min_sat=0.6) < 2e-5
     changed = np.abs(pictures["lit"].astype(int) - pictures["dark"].astype(int)).max(axis=2) > 40

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import BEARING_COLOUR, CAMERA_FOV_DEG, FLANK_COLOURS, SHAFT_COLOUR, Scene
+from .flashes import FLANK_COLOURS
+from .layout import BEARING_COLOUR, CAMERA_FOV_DEG, SHAFT_COLOUR
+from .scene import Scene
 
 FLANKS = ("drive", "back")
 _Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])

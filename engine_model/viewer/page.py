@@ -16,7 +16,8 @@ import html
 import json
 from pathlib import Path
 
-from .scene import FLANK_COLOURS, Scene
+from .flashes import FLANK_COLOURS
+from .scene import Scene
 
 
 def viewer_script_path() -> Path:
