@@ -276,10 +276,9 @@ def _overlap(a: np.ndarray, b: np.ndarray, centre: np.ndarray, half: float) -> f
     return float((in_a & in_b).sum() / max(in_a.sum(), 1))
 
 
-def test_drawn_teeth_interleave_in_every_mesh(idler_scene) -> None:
+def assert_teeth_interleave(sc) -> None:
     """Tooth in gap at the start and, turning with the run (no exaggeration), at the end;
     turned by half a pitch the same teeth would overlap."""
-    sc = idler_scene
     gears = {g.link: g for g in sc.gears}
     for mesh in sc.meshes:
         ga, gb = gears[mesh.gear_a], gears[mesh.gear_b]
@@ -297,6 +296,73 @@ def test_drawn_teeth_interleave_in_every_mesh(idler_scene) -> None:
                       [np.sin(half_turn), np.cos(half_turn)]])
         a_wrong = ((a - ca) @ R.T) + ca
         assert _overlap(a_wrong, b, pitch_point, 2.5 * m) > 0.1
+
+
+def test_drawn_teeth_interleave_in_every_mesh(idler_scene) -> None:
+    assert_teeth_interleave(idler_scene)
+
+
+# Base radii (m) and teeth of a two-stage train a - (c = d) - b, r_b in the ratio of the
+# teeth in each mesh (one module per mesh); c and d are one shaft, d on a fixed joint.
+COMPOUND = dict(a=(0.04, 20), c=(0.08, 40), d=(0.05, 25), b=(0.07, 35))
+OMEGA_A = -100.0                                  # rad/s
+
+
+def compound_urdf() -> str:
+    """The two-stage train in one plane each (z = 0 and 0.03 m), lines of action along +y
+    (perpendicular to the centre line at x: the base circles touch)."""
+    (ra, za), (rc, zc), (rd, zd), (rb, zb) = (COMPOUND[k] for k in "acdb")
+
+    def gear(name, teeth, rb, izz):
+        return (f'<link name="{name}"><inertial><mass value="1"/><inertia ixx="{izz / 2}" '
+                f'iyy="{izz / 2}" izz="{izz}" ixy="0" ixz="0" iyz="0"/></inertial>'
+                f'<em:gear teeth="{teeth}" base_radius="{rb}"/></link>')
+
+    def turning(name, xyz):
+        return (f'<joint name="{name}_rot" type="continuous"><parent link="world"/>'
+                f'<child link="{name}"/><origin xyz="{xyz}"/><axis xyz="0 0 1"/></joint>')
+    omega_c = -ra / rc * OMEGA_A                  # rigid: r_a w_a + r_c w_c = 0
+    omega_b = -rd / rb * omega_c                  #        r_d w_c + r_b w_b = 0
+    return f"""<?xml version="1.0"?>
+<robot name="compound" xmlns:em="urn:engine-model:gear-train:1"><link name="world"/>
+  {gear("a", za, ra, 1e-3)}{turning("a", "0 0 0")}
+  {gear("c", zc, rc, 5e-3)}{turning("c", f"{ra + rc!r} 0 0")}
+  {gear("d", zd, rd, 2e-3)}<joint name="c_to_d" type="fixed"><parent link="c"/>
+    <child link="d"/><origin xyz="0 0 0.03"/></joint>
+  {gear("b", zb, rb, 3e-3)}{turning("b", f"{ra + rc + rd + rb!r} 0 0.03")}
+  <em:mesh name="ac" gear_a="a" gear_b="c" stiffness="1e8" backlash="0" line_of_action="0 1 0"/>
+  <em:mesh name="db" gear_a="d" gear_b="b" stiffness="1e8" backlash="0" line_of_action="0 1 0"/>
+  <em:initial joint="a_rot" velocity="{OMEGA_A!r}"/>
+  <em:initial joint="c_rot" velocity="{omega_c!r}"/>
+  <em:initial joint="b_rot" velocity="{omega_b!r}"/>
+</robot>
+"""
+
+
+def test_a_compound_gear_on_a_fixed_joint_is_drawn_turning_with_its_shaft(tree) -> None:
+    """Gear d is fixed to c's shaft (Pinocchio merges them into one body): it is drawn on the
+    joint c_rot and turned by its angle. The train starts undeflected at speeds compatible
+    with both meshes, so it turns rigidly, q_c(t) = w_c t exactly (the state is the
+    deviation from the nominal rotation, which stays 0); the drawn turn of d about its axis
+    must be w_c t at every frame. Margin 1e-9 rad: round-off of angles of about 1 rad is
+    1e-16, the integrator adds nothing to a zero deviation."""
+    model = em.load_model(tree.write("compound.urdf", compound_urdf()))
+    sc = scene_mod.build_scene(em.simulate(model, t_end=0.02), model)
+    gears = {g.link: g for g in sc.gears}
+    assert gears["d"].joint == "c_rot"
+    assert {b.gear: b.link for b in sc.bearings}["d"] == "world"     # c's carrier
+    omega_c = -COMPOUND["a"][0] / COMPOUND["c"][0] * OMEGA_A
+    turned = {}
+    for link in ("c", "d"):
+        R = sc.poses[:, sc.link_index(link), :3, :3]
+        relative = R @ R[0].T
+        turned[link] = np.unwrap(np.arctan2(relative[:, 1, 0], relative[:, 0, 0]))
+        assert np.abs(relative[:, 2, 2] - 1).max() < 1e-12           # about z only
+    expected = omega_c * (sc.t - sc.t[0])
+    assert expected[-1] > 0.5                                        # it turns
+    np.testing.assert_allclose(turned["d"], expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(turned["c"], expected, rtol=0, atol=1e-9)
+    assert_teeth_interleave(sc)      # and d keeps meshing with b, a stage in another plane
 
 
 def test_exaggeration_multiplies_the_mesh_deflection_and_keeps_the_rigid_rotation(

@@ -7,14 +7,18 @@ import meshcat); needs the ``viewer`` extra (meshcat).
     viewer = em.play(run, exaggerate=30)          # live, on 127.0.0.1 only; viewer.url
     em.export_html(run, "page.html", window=(0.05, 0.1))   # one file, works offline
 
-Modules: geometry (involute outlines, meshes), scene (what is drawn where at each frame),
-draw (the meshcat calls, shared by live view and recorded clip), commands (the scene as
-meshcat commands), page (the HTML page and overlay), export, server (the loopback server),
-live. See docs/viewer.md.
+Modules: geometry (involute outlines, meshes), layout (gear places, forms, tooth phases,
+parts, view), motion (frame times, shown coordinates), flashes (impact flashes), scene (the
+Scene they make: what is drawn where at each frame), meshcat_import, draw (the meshcat
+calls, shared by live view and recorded clip), commands (the scene as meshcat commands),
+page (the HTML page and overlay), export, server (the loopback server), live. See
+docs/viewer.md.
 """
 from __future__ import annotations
 
 from pathlib import Path
+
+from .meshcat_import import import_meshcat
 
 
 def _run(run):
@@ -22,25 +26,6 @@ def _run(run):
         from ..results import load_run
         return load_run(run)
     return run
-
-
-def import_meshcat():
-    """meshcat, with its animation and geometry modules; an EngineModelError naming the
-    extra to install where it is missing. (meshcat's package imports its zmq server, whose
-    pyzmq DeprecationWarning is not ours to show.)"""
-    import warnings
-    try:
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message="zmq.eventloop.ioloop is deprecated",
-                                    category=DeprecationWarning)
-            import meshcat
-            import meshcat.animation
-            import meshcat.geometry
-    except ImportError:
-        from ..errors import EngineModelError
-        raise EngineModelError("the viewer needs meshcat: pip install 'engine-model[viewer]'"
-                               ) from None
-    return meshcat
 
 
 def build_scene(run, model=None, **options):

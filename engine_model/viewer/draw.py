@@ -25,7 +25,7 @@ _Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
 
 
 def _meshcat():
-    from . import import_meshcat
+    from .meshcat_import import import_meshcat
     return import_meshcat()
 
 

@@ -25,7 +25,7 @@ class ExportResult:
 
 def scene_page(scene: Scene, *, loop: bool = True) -> str:
     """The self-contained page of ``scene`` as text."""
-    from . import import_meshcat
+    from .meshcat_import import import_meshcat
     from .commands import RecordingWindow
     from .draw import draw_scene, record
     from .page import render

@@ -10,7 +10,7 @@ class LiveViewer:
     the server (so does leaving a ``with`` block)."""
 
     def __init__(self, scene: Scene, *, port: int | None = None, loop: bool = True):
-        from . import import_meshcat
+        from .meshcat_import import import_meshcat
         meshcat = import_meshcat()
 
         from .draw import draw_scene, record

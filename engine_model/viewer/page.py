@@ -21,7 +21,7 @@ from .scene import Scene
 
 
 def viewer_script_path() -> Path:
-    from . import import_meshcat
+    from .meshcat_import import import_meshcat
     meshcat = import_meshcat()
     return Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 
