@@ -1,8 +1,9 @@
 """Tests of the meshcat viewer (engine_model.viewer, engine-model play), one claim each:
 the gear geometry against the involute's own definition, the drawn teeth interleaving, a
-compound gear on a fixed joint turning with its shaft, the exaggeration against the mesh deflection, the scene's node names, the server's sockets (their
-own addresses), and the exported and live pages as a real browser (Debian's chromium) draws
-them, judged by their pixels."""
+compound gear on a fixed joint turning with its shaft, the exaggeration against the mesh
+deflection, the scene's node names, the server's sockets (their own addresses), and the
+exported and live pages as a real browser (Debian's chromium) draws them, judged by their
+pixels."""
 from __future__ import annotations
 
 import math
