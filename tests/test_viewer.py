@@ -1,8 +1,9 @@
 """Tests of the meshcat viewer (engine_model.viewer, engine-model play), one claim each:
-the gear geometry against the involute's own definition, the drawn teeth interleaving, the
-exaggeration against the mesh deflection, the scene's node names, the server's sockets (their
-own addresses), and the exported and live pages as a real browser (Debian's chromium) draws
-them, judged by their pixels."""
+the gear geometry against the involute's own definition, the drawn teeth interleaving, a
+compound gear on a fixed joint turning with its shaft, the exaggeration against the mesh
+deflection, the scene's node names, the server's sockets (their own addresses), and the
+exported and live pages as a real browser (Debian's chromium) draws them, judged by their
+pixels."""
 from __future__ import annotations
 
 import math
@@ -23,7 +24,7 @@ import pytest
 
 import engine_model as em
 from engine_model.errors import EngineModelError
-from engine_model.viewer import geometry, scene as scene_mod
+from engine_model.viewer import flashes, geometry, layout, motion, scene as scene_mod
 
 ROOT = Path(__file__).resolve().parents[1]
 IDLER = ROOT / "urdf" / "idler_6dof.urdf"
@@ -276,10 +277,9 @@ def _overlap(a: np.ndarray, b: np.ndarray, centre: np.ndarray, half: float) -> f
     return float((in_a & in_b).sum() / max(in_a.sum(), 1))
 
 
-def test_drawn_teeth_interleave_in_every_mesh(idler_scene) -> None:
+def assert_teeth_interleave(sc) -> None:
     """Tooth in gap at the start and, turning with the run (no exaggeration), at the end;
     turned by half a pitch the same teeth would overlap."""
-    sc = idler_scene
     gears = {g.link: g for g in sc.gears}
     for mesh in sc.meshes:
         ga, gb = gears[mesh.gear_a], gears[mesh.gear_b]
@@ -299,6 +299,73 @@ def test_drawn_teeth_interleave_in_every_mesh(idler_scene) -> None:
         assert _overlap(a_wrong, b, pitch_point, 2.5 * m) > 0.1
 
 
+def test_drawn_teeth_interleave_in_every_mesh(idler_scene) -> None:
+    assert_teeth_interleave(idler_scene)
+
+
+# Base radii (m) and teeth of a two-stage train a - (c = d) - b, r_b in the ratio of the
+# teeth in each mesh (one module per mesh); c and d are one shaft, d on a fixed joint.
+COMPOUND = dict(a=(0.04, 20), c=(0.08, 40), d=(0.05, 25), b=(0.07, 35))
+OMEGA_A = -100.0                                  # rad/s
+
+
+def compound_urdf() -> str:
+    """The two-stage train in one plane each (z = 0 and 0.03 m), lines of action along +y
+    (perpendicular to the centre line at x: the base circles touch)."""
+    (ra, za), (rc, zc), (rd, zd), (rb, zb) = (COMPOUND[k] for k in "acdb")
+
+    def gear(name, teeth, rb, izz):
+        return (f'<link name="{name}"><inertial><mass value="1"/><inertia ixx="{izz / 2}" '
+                f'iyy="{izz / 2}" izz="{izz}" ixy="0" ixz="0" iyz="0"/></inertial>'
+                f'<em:gear teeth="{teeth}" base_radius="{rb}"/></link>')
+
+    def turning(name, xyz):
+        return (f'<joint name="{name}_rot" type="continuous"><parent link="world"/>'
+                f'<child link="{name}"/><origin xyz="{xyz}"/><axis xyz="0 0 1"/></joint>')
+    omega_c = -ra / rc * OMEGA_A                  # rigid: r_a w_a + r_c w_c = 0
+    omega_b = -rd / rb * omega_c                  #        r_d w_c + r_b w_b = 0
+    return f"""<?xml version="1.0"?>
+<robot name="compound" xmlns:em="urn:engine-model:gear-train:1"><link name="world"/>
+  {gear("a", za, ra, 1e-3)}{turning("a", "0 0 0")}
+  {gear("c", zc, rc, 5e-3)}{turning("c", f"{ra + rc!r} 0 0")}
+  {gear("d", zd, rd, 2e-3)}<joint name="c_to_d" type="fixed"><parent link="c"/>
+    <child link="d"/><origin xyz="0 0 0.03"/></joint>
+  {gear("b", zb, rb, 3e-3)}{turning("b", f"{ra + rc + rd + rb!r} 0 0.03")}
+  <em:mesh name="ac" gear_a="a" gear_b="c" stiffness="1e8" backlash="0" line_of_action="0 1 0"/>
+  <em:mesh name="db" gear_a="d" gear_b="b" stiffness="1e8" backlash="0" line_of_action="0 1 0"/>
+  <em:initial joint="a_rot" velocity="{OMEGA_A!r}"/>
+  <em:initial joint="c_rot" velocity="{omega_c!r}"/>
+  <em:initial joint="b_rot" velocity="{omega_b!r}"/>
+</robot>
+"""
+
+
+def test_a_compound_gear_on_a_fixed_joint_is_drawn_turning_with_its_shaft(tree) -> None:
+    """Gear d is fixed to c's shaft (Pinocchio merges them into one body): it is drawn on the
+    joint c_rot and turned by its angle. The train starts undeflected at speeds compatible
+    with both meshes, so it turns rigidly, q_c(t) = w_c t exactly (the state is the
+    deviation from the nominal rotation, which stays 0); the drawn turn of d about its axis
+    must be w_c t at every frame. Margin 1e-9 rad: round-off of angles of about 1 rad is
+    1e-16, the integrator adds nothing to a zero deviation."""
+    model = em.load_model(tree.write("compound.urdf", compound_urdf()))
+    sc = scene_mod.build_scene(em.simulate(model, t_end=0.02), model)
+    gears = {g.link: g for g in sc.gears}
+    assert gears["d"].joint == "c_rot"
+    assert {b.gear: b.link for b in sc.bearings}["d"] == "world"     # c's carrier
+    omega_c = -COMPOUND["a"][0] / COMPOUND["c"][0] * OMEGA_A
+    turned = {}
+    for link in ("c", "d"):
+        R = sc.poses[:, sc.link_index(link), :3, :3]
+        relative = R @ R[0].T
+        turned[link] = np.unwrap(np.arctan2(relative[:, 1, 0], relative[:, 0, 0]))
+        assert np.abs(relative[:, 2, 2] - 1).max() < 1e-12           # about z only
+    expected = omega_c * (sc.t - sc.t[0])
+    assert expected[-1] > 0.5                                        # it turns
+    np.testing.assert_allclose(turned["d"], expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(turned["c"], expected, rtol=0, atol=1e-9)
+    assert_teeth_interleave(sc)      # and d keeps meshing with b, a stage in another plane
+
+
 def test_exaggeration_multiplies_the_mesh_deflection_and_keeps_the_rigid_rotation(
         idler_run) -> None:
     from engine_model.system import build_system
@@ -310,14 +377,14 @@ def test_exaggeration_multiplies_the_mesh_deflection_and_keeps_the_rigid_rotatio
     rot = np.array([u == "rad" for u in run.joint_units])
     w = np.where(rot, 1.0, 0.0)
     assert np.abs(G @ omega).max() < 1e-9 * np.abs(omega).max()
-    shown = scene_mod.shown_coordinates(q, q0, omega, rot, w, 30.0)
+    shown = motion.shown_coordinates(q, q0, omega, rot, w, 30.0)
     d, d_shown = (q - q0) @ G.T, (shown - q0) @ G.T
     assert d_shown == pytest.approx(30.0 * d, abs=1e-12)
     # the rigid part (the train turning as a whole) is not exaggerated
     t = np.linspace(0.0, 0.1, 7)
     rigid = q0 + np.outer(t, omega)
-    assert scene_mod.shown_coordinates(rigid, q0, omega, rot, w, 30.0) == pytest.approx(rigid)
-    assert scene_mod.shown_coordinates(q, q0, omega, rot, w, 1.0) == pytest.approx(q, abs=1e-12)
+    assert motion.shown_coordinates(rigid, q0, omega, rot, w, 30.0) == pytest.approx(rigid)
+    assert motion.shown_coordinates(q, q0, omega, rot, w, 1.0) == pytest.approx(q, abs=1e-12)
 
 
 def test_hermite_interpolation_is_exact_for_a_cubic() -> None:
@@ -325,21 +392,21 @@ def test_hermite_interpolation_is_exact_for_a_cubic() -> None:
     y = (t ** 3 - 2 * t)[:, None]
     dy = (3 * t ** 2 - 2)[:, None]
     tq = np.linspace(0, 1, 23)
-    assert scene_mod.hermite(t, y, dy, tq)[:, 0] == pytest.approx(tq ** 3 - 2 * tq, abs=1e-13)
+    assert motion.hermite(t, y, dy, tq)[:, 0] == pytest.approx(tq ** 3 - 2 * tq, abs=1e-13)
 
 
 def test_automatic_slowdown_shows_at_most_a_third_of_a_tooth_per_frame() -> None:
     # 450 teeth/s (30 teeth at 900 rpm) at 30 frames/s needs 45: the next 1-2-5 value is 50
-    assert scene_mod.auto_slowdown(450.0, 30) == 50.0
-    assert scene_mod.auto_slowdown(5.0, 30) == 1.0
-    assert scene_mod.auto_slowdown(90.0, 30) == 10.0     # exactly 1/3 tooth at 10
+    assert motion.auto_slowdown(450.0, 30) == 50.0
+    assert motion.auto_slowdown(5.0, 30) == 1.0
+    assert motion.auto_slowdown(90.0, 30) == 10.0     # exactly 1/3 tooth at 10
 
 
 def test_a_flash_starts_at_its_impact_and_decays() -> None:
     t = np.array([0.9, 1.0, 1.1, 1.2])
-    out = scene_mod.flash_intensity(t, np.array([1.0]), np.array([0.8]), decay=0.1)
+    out = flashes.flash_intensity(t, np.array([1.0]), np.array([0.8]), decay=0.1)
     assert out == pytest.approx([0.0, 0.8, 0.8 * np.exp(-1), 0.8 * np.exp(-2)])
-    assert scene_mod.flash_strength(np.array([0.0, 0.25, 1.0, 4.0]), 1.0) == pytest.approx(
+    assert flashes.flash_strength(np.array([0.0, 0.25, 1.0, 4.0]), 1.0) == pytest.approx(
         [0.2, 0.5, 1.0, 1.0])
 
 
@@ -472,7 +539,7 @@ def test_play_command_serves_on_loopback_and_the_page_shows_the_gears(
         img = devtools_screenshot(chromium, url + "#t=0.02&overlay=0&controls=0",
                                   tmp_path / "live.png")
         assert drawn_fraction(img) > 0.15
-        for colour in scene_mod.GEAR_COLOURS[:3]:
+        for colour in layout.GEAR_COLOURS[:3]:
             assert colour_fraction(img, colour) > 0.02
     finally:
         proc.send_signal(signal.SIGTERM)
@@ -500,9 +567,9 @@ def test_exported_page_draws_turning_gears_and_flashes_offline(idler_run, chromi
                                     f"&controls=0", tmp_path / f"{name}.png")
     for img in pictures.values():
         assert drawn_fraction(img) > 0.15                        # not blank
-        for colour in scene_mod.GEAR_COLOURS[:3]:               # gear1, idler, gear3
+        for colour in layout.GEAR_COLOURS[:3]:               # gear1, idler, gear3
             assert colour_fraction(img, colour) > 0.02
-    drive_colour = scene_mod.FLANK_COLOURS["drive"]
+    drive_colour = flashes.FLANK_COLOURS["drive"]
     assert colour_fraction(pictures["lit"], drive_colour, min_sat=0.6) > 2e-4
     assert colour_fraction(pictures["dark"], drive_colour, min_sat=0.6) < 2e-5
     changed = np.abs(pictures["lit"].astype(int) - pictures["dark"].astype(int)).max(axis=2) > 40

@@ -16,11 +16,12 @@ import html
 import json
 from pathlib import Path
 
-from .scene import FLANK_COLOURS, Scene
+from .flashes import FLANK_COLOURS
+from .scene import Scene
 
 
 def viewer_script_path() -> Path:
-    from . import import_meshcat
+    from .meshcat_import import import_meshcat
     meshcat = import_meshcat()
     return Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 
