@@ -1,0 +1,303 @@
+"""Train specifications (issue 15): a TOML file of gear data builds the URDF.
+
+References are written here independently of engine_model.spec: the centre distance of a
+zero-backlash pair, a = m (z1 + z2) / 2 for unshifted spur gears, and with profile shifts
+a_w = a0 cos(alpha) / cos(alpha_w) with inv(alpha_w) = inv(alpha) + 2 tan(alpha) (x1 + x2) /
+(z1 + z2) solved here by bisection (ISO 21771:2007, eqs. for the operating pressure angle);
+the solid-blank mass rho pi/4 (d^2 - bore^2) b; speed ratios -z_a / z_b per external mesh.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import engine_model as em
+from engine_model.spec import SpecError, build_urdf, read_spec
+
+FOUR = """\
+[train]
+name = "four_gear"
+
+[defaults]
+module = 0.003
+pressure_angle = 20
+face_width = 0.025
+backlash = 100e-6
+bearing_stiffness = 2e8
+bearing_damping = 2000
+damping_ratio = 0.1
+bore = 0.02
+
+[[gear]]
+name = "crank"
+teeth = 36
+at = [0, 0]
+
+[[gear]]
+name = "idler"
+teeth = 60
+mesh_with = "crank"
+angle = 90
+
+[[gear]]
+name = "cam"
+teeth = 72
+mesh_with = "idler"
+angle = 30
+
+[[gear]]
+name = "pump"
+teeth = 48
+mesh_with = "idler"
+angle = 150
+
+[drive]
+gear = "crank"
+speed_rpm = 1500
+
+[[load]]
+name = "fip"
+gear = "pump"
+mean = 20
+harmonics = [[3, 30, 0]]
+
+[[load]]
+name = "valves"
+gear = "cam"
+torque = 15
+"""
+
+
+@pytest.fixture
+def spec(tree):
+    def write(text: str, name: str = "train.toml") -> Path:
+        path = tree.root / "urdf" / name
+        path.write_text(text)
+        return path
+    return write
+
+
+def involute(a):
+    return math.tan(a) - a
+
+
+def operating_angle(alpha, x_sum, z_sum):
+    target = involute(alpha) + 2 * math.tan(alpha) * x_sum / z_sum
+    lo, hi = 1e-6, 1.5
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if involute(mid) < target else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def centres(model):
+    """Gear centres (x, y) from Pinocchio's frames at the zero configuration."""
+    pm = pin.buildModelFromXML(model.urdf)
+    data = pm.createData()
+    pin.framesForwardKinematics(pm, data, pin.neutral(pm))
+    return {g.link: data.oMf[pm.getFrameId(g.link)].translation[:2].copy() for g in model.gears}
+
+
+def test_build_gives_a_urdf_that_pinocchio_reads_as_it_is(spec):
+    path = spec(FOUR)
+    text = build_urdf(path)
+    pm = pin.buildModelFromXML(text)
+    assert pm.nq == 4 * 3 + 4          # x, y prismatic + continuous (cos, sin) per gear
+    assert "built by 'engine-model build' from train.toml" in text
+    model = em.load_model(_write(path.with_suffix(".urdf"), text))
+    assert [g.link for g in model.gears] == ["crank", "idler", "cam", "pump"]
+    assert [m.name for m in model.meshes] == ["crank_idler", "idler_cam", "idler_pump"]
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def test_centre_distances_are_m_z1_plus_z2_over_2(spec):
+    model = em.load_model(_write(spec(FOUR).with_suffix(".urdf"), build_urdf(spec(FOUR))))
+    c = centres(model)
+    m = 0.003
+    for a, b, za, zb in (("crank", "idler", 36, 60), ("idler", "cam", 60, 72),
+                         ("idler", "pump", 60, 48)):
+        assert abs(np.linalg.norm(c[a] - c[b]) - m * (za + zb) / 2) <= 1e-9
+    # the directions given: idler at 90 deg from the crank, cam at 30 deg from the idler
+    np.testing.assert_allclose(c["idler"], [0.0, 0.144], atol=1e-12)
+    d = c["cam"] - c["idler"]
+    assert abs(math.degrees(math.atan2(d[1], d[0])) - 30.0) <= 1e-9
+
+
+def test_profile_shifted_pair_sits_at_the_operating_distance(spec):
+    text = FOUR.replace('name = "idler"\nteeth = 60', 'name = "idler"\nteeth = 60\n'
+                        'profile_shift = 0.3').replace('name = "crank"\nteeth = 36',
+                                                       'name = "crank"\nteeth = 36\n'
+                                                       'profile_shift = 0.2')
+    path = spec(text)
+    model = em.load_model(_write(path.with_suffix(".urdf"), build_urdf(path)))
+    c = centres(model)
+    alpha = math.radians(20.0)
+    aw = operating_angle(alpha, 0.5, 96)
+    expected = 0.003 * 96 / 2 * math.cos(alpha) / math.cos(aw)
+    assert expected - 0.144 > 1e-4          # the shift moves the gears apart
+    assert abs(np.linalg.norm(c["crank"] - c["idler"]) - expected) <= 1e-9
+
+
+def test_speed_ratios_are_exact_and_loads_draw_power(spec):
+    path = spec(FOUR)
+    model = em.load_model(_write(path.with_suffix(".urdf"), build_urdf(path)))
+    w = dict(model.initial_velocity)
+    w0 = 1500 * 2 * math.pi / 60
+    assert w["crank_rot"] == w0
+    assert w["idler_rot"] == pytest.approx(-w0 * 36 / 60, rel=1e-15)
+    assert w["cam_rot"] == pytest.approx(w0 * 36 / 72, rel=1e-15)
+    assert w["pump_rot"] == pytest.approx(w0 * 36 / 48, rel=1e-15)
+    loads = {l.name: l for l in model.loads}
+    # a drawn torque acts against the rotation: the load's mean power is negative
+    assert loads["valves"].torque * loads["valves"].scale * w["cam_rot"] == \
+        pytest.approx(-15 * w0 / 2)
+    assert loads["fip"].torque * loads["fip"].scale * w["pump_rot"] < 0
+
+
+def test_blank_mass_and_inertia_from_the_gear_size(spec):
+    spec_ = read_spec(spec(FOUR))
+    g = spec_.gear("cam")
+    d, bore, b = 0.003 * 72, 0.02, 0.025
+    mass = 7850 * math.pi / 4 * (d ** 2 - bore ** 2) * b
+    assert g.mass == pytest.approx(mass, rel=1e-14)
+    assert g.inertia == pytest.approx(mass * (d ** 2 + bore ** 2) / 8, rel=1e-14)
+
+
+def test_a_compound_gear_turns_with_its_shaft_in_another_plane(spec):
+    text = FOUR + """
+[[gear]]
+name = "cam2"
+teeth = 40
+shaft = "cam"
+plane = 2
+
+[[gear]]
+name = "aux"
+teeth = 30
+mesh_with = "cam2"
+angle = 0
+"""
+    path = spec(text)
+    model = em.load_model(_write(path.with_suffix(".urdf"), build_urdf(path)))
+    assert ("cam2_hub", "cam", "cam2") in model.fixed_joints
+    w = dict(model.initial_velocity)
+    assert w["aux_rot"] == pytest.approx(-w["cam_rot"] * 40 / 30, rel=1e-15)
+    pm = pin.buildModelFromXML(model.urdf)
+    data = pm.createData()
+    pin.framesForwardKinematics(pm, data, pin.neutral(pm))
+    z = {n: data.oMf[pm.getFrameId(n)].translation[2] for n in ("cam", "cam2", "aux")}
+    assert z == {"cam": 0.0, "cam2": 0.04, "aux": 0.04}
+
+
+def hand_written_urdf() -> str:
+    """The four-gear train typed by hand, positions from m (z1 + z2) / 2 and the angles."""
+    m, b, bore, rho = 0.003, 0.025, 0.02, 7850.0
+    teeth = {"crank": 36, "idler": 60, "cam": 72, "pump": 48}
+    pos = {"crank": (0.0, 0.0)}
+    pos["idler"] = (0.0, m * 96 / 2)
+    for name, angle in (("cam", 30.0), ("pump", 150.0)):
+        a = m * (60 + teeth[name]) / 2
+        pos[name] = (pos["idler"][0] + a * math.cos(math.radians(angle)),
+                     pos["idler"][1] + a * math.sin(math.radians(angle)))
+    w0 = 1500 * 2 * math.pi / 60
+    speed = {"crank": w0, "idler": -w0 * 36 / 60, "cam": w0 * 36 / 72, "pump": w0 * 36 / 48}
+    parts = ['<?xml version="1.0"?>', '<robot name="four_gear" '
+             'xmlns:em="urn:engine-model:gear-train:1">', '<link name="world"/>']
+    for name, z in teeth.items():
+        d = m * z
+        mass = rho * math.pi / 4 * (d * d - bore * bore) * b
+        j = mass * (d * d + bore * bore) / 8
+        x, y = pos[name]
+        lim = '<limit lower="-0.01" upper="0.01" effort="1e9" velocity="1e3"/>'
+        brg = '<em:bearing stiffness="2e8" damping="2000"/>'
+        parts += [
+            f'<link name="{name}"><inertial><mass value="{mass!r}"/><inertia ixx="{j / 2!r}" '
+            f'iyy="{j / 2!r}" izz="{j!r}" ixy="0" ixz="0" iyz="0"/></inertial>'
+            f'<em:gear teeth="{z}" module="0.003" pressure_angle="20" face_width="0.025"/></link>',
+            f'<link name="{name}_cx"/><link name="{name}_cy"/>',
+            f'<joint name="{name}_x" type="prismatic"><parent link="world"/><child '
+            f'link="{name}_cx"/><origin xyz="{x!r} {y!r} 0"/><axis xyz="1 0 0"/>{lim}{brg}</joint>',
+            f'<joint name="{name}_y" type="prismatic"><parent link="{name}_cx"/><child '
+            f'link="{name}_cy"/><axis xyz="0 1 0"/>{lim}{brg}</joint>',
+            f'<joint name="{name}_rot" type="continuous"><parent link="{name}_cy"/><child '
+            f'link="{name}"/><axis xyz="0 0 1"/></joint>',
+            f'<em:initial joint="{name}_rot" velocity="{speed[name]!r}"/>']
+    for a, bb in (("crank", "idler"), ("idler", "cam"), ("idler", "pump")):
+        parts.append(f'<em:mesh name="{a}_{bb}" gear_a="{a}" gear_b="{bb}" stiffness="iso6336" '
+                     f'damping_ratio="0.1" backlash="100e-6" line_of_action="auto"/>')
+    parts += ['<em:load name="fip" joint="pump_rot" mean="20" scale="-1">'
+              '<em:harmonic order="3" amplitude="30" phase="0"/></em:load>',
+              '<em:load name="valves" joint="cam_rot" torque="-15"/>',
+              '<em:drive joint="crank_rot" speed_rpm="1500"/>', '</robot>']
+    return "\n".join(parts)
+
+
+def test_a_spec_and_the_hand_written_urdf_give_the_same_run(spec, tree):
+    path = spec(FOUR)
+    built = em.load_model(_write(path.with_suffix(".urdf"), build_urdf(path)))
+    hand = em.load_model(tree.write("hand.urdf", hand_written_urdf()))
+    a = em.simulate(built, 0.01, backend="scipy", rtol=1e-10)
+    b = em.simulate(hand, 0.01, backend="scipy", rtol=1e-10)
+    assert a.stats["contact_changes"] == b.stats["contact_changes"] > 0
+    # the two files differ only in the last bits of positions (cos 30 deg typed by hand vs
+    # the builder's) and in attribute text; both runs solve the same equations, so they
+    # agree to the integration tolerance times the small sensitivity of a 10 ms run
+    np.testing.assert_allclose(a.velocities[-1], b.velocities[-1], rtol=1e-7,
+                               atol=1e-7 * np.abs(a.velocities[-1]).max())
+
+
+def message(path: Path) -> str:
+    with pytest.raises(SpecError) as info:
+        read_spec(path, shown=path.name)
+    return str(info.value)
+
+
+@pytest.mark.parametrize("change, expected", [
+    (('teeth = 60', 'teth = 60'),
+     "train.toml:21: gear 'idler': unknown key 'teth'; did you mean 'teeth'?"),
+    (('mesh_with = "idler"\nangle = 30', 'mesh_with = "idlr"\nangle = 30'),
+     "train.toml:28: gear 'cam': mesh_with: no gear named 'idlr'; did you mean 'idler'?"),
+    (('module = 0.003', 'module = 3'),
+     "train.toml:5: [defaults]: module 3 m is implausible; was it given in mm? (3 mm = 0.003 m)"),
+    (('at = [0, 0]', 'at = [0, 0]\nmesh_with = "idler"'),
+     "train.toml:18: gear 'crank': give exactly one placement: at = [x, y], mesh_with = "
+     "\"GEAR\" with angle, or shaft = \"GEAR\" with plane"),
+    (('backlash = 100e-6\n', 'backlash = -1e-6\n'),
+     "train.toml:8: [defaults]: 'backlash' must be >= 0 m, got -1e-06"),
+    (('[drive]\ngear = "crank"', '[drive]\ngear = "crank_gear"'),
+     "train.toml:38: [drive]: gear: no gear named 'crank_gear'; did you mean 'crank'?"),
+    (('torque = 15', 'torque = "15"'),
+     "train.toml:50: load 'valves': 'torque' must be a number in N m, got '15'"),
+    (('[[load]]\nname = "valves"', '[[lod]]\nname = "valves"'),
+     "train.toml:47: unknown table 'lod'; did you mean 'load'?"),
+])
+def test_each_bad_key_value_or_reference_names_file_line_and_key(spec, change, expected):
+    old, new = change
+    assert old in FOUR
+    assert message(spec(FOUR.replace(old, new, 1))) == expected
+
+
+def test_a_toml_syntax_error_names_its_line(spec):
+    """(tomllib's own wording differs between Python versions; the place does not.)"""
+    text = message(spec(FOUR.replace("speed_rpm = 1500", "speed_rpm = 1500 rpm")))
+    assert text.startswith("train.toml:39: invalid TOML: ") and "\n" not in text
+
+
+def test_layout_errors_name_the_gear(spec):
+    circle = FOUR.replace('at = [0, 0]', 'mesh_with = "idler"\nangle = 0')
+    assert message(spec(circle)) == ("train.toml:17: gear 'crank': placement goes round in a "
+                                     "circle: crank -> idler -> cam -> pump")
+    loose = FOUR + '\n[[gear]]\nname = "spare"\nteeth = 30\nat = [0.5, 0]\n'
+    assert message(spec(loose)) == ("train.toml:52: gear 'spare': is not connected to the drive "
+                                    "gear 'crank' by meshes or shafts")
+    loop = FOUR + '\n[[mesh]]\ngears = ["cam", "pump"]\n'
+    assert message(spec(loop)).startswith("train.toml:31: gear 'pump': the meshes give this gear "
+                                          "two speeds")
