@@ -54,7 +54,7 @@ def film_force(x: float, y: float, vx: float, vy: float, omega: float, *, viscos
     s = 1.0 - eps * eps
     fr = -K * (eps * eps * abs(big) / s ** 2
                + math.pi * eps_dot * (1 + 2 * eps * eps) / (2 * s ** 2.5))
-    sense = (big > 0.0) - (big < 0.0)       # sgn, 0 for a film that does not turn
+    sense = float(np.sign(big))             # 0 for a film that does not turn
     ft = sense * K * (math.pi * eps * abs(big) / (4 * s ** 1.5) + 2 * eps * eps_dot / s ** 2)
     cr, sr = x / e, y / e
     return fr * cr - ft * sr, fr * sr + ft * cr
