@@ -83,7 +83,7 @@ def speed_table(model: GearTrain, template: str, rpm: float, kind: str):
     columns = DRIVE_COLUMNS if kind == "drive" else LOAD_COLUMNS
     shown = os.path.normpath(path.parent / reference)
     table = read_periodic_table(real, columns, shown)
-    return table, hashlib.sha256(real.read_bytes()).hexdigest()
+    return table, table.sha256
 
 
 def _local(tag: str) -> tuple[str | None, str]:
@@ -177,7 +177,7 @@ class _Reader:
         if not real.is_file():
             raise self.fail(f"{what}: table file not found: '{reference}'", element)
         table = read_periodic_table(real, columns, shown)
-        self.files.append((reference, hashlib.sha256(real.read_bytes()).hexdigest()))
+        self.files.append((reference, table.sha256))  # of the bytes it was read from
         return table
 
     # --- the file ------------------------------------------------------------------------
