@@ -69,7 +69,19 @@ def check(model: str, allow_outside: bool) -> None:
 
 @main.command()
 @click.argument("model", type=click.Path(dir_okay=False))
-@click.option("--t-end", type=float, default=0.1, show_default=True, help="End time (s).")
+@click.option("--t-end", type=float, default=None,
+              help="End time (s) [default: 0.1 unless --cycles is given].")
+@click.option("--speed", "speed_rpm", type=float, default=None,
+              help="Run the drive at this speed (rpm); its {rpm} tables are read for it.")
+@click.option("--cycles", type=float, default=None,
+              help="Measured engine cycles (two drive revolutions each), after --settle.")
+@click.option("--settle", type=float, default=0.0, show_default=True,
+              help="Engine cycles run before the measured ones (with --cycles).")
+@click.option("--initial", default="file", show_default=True,
+              help="file: the model's <em:initial> state; static: the static equilibrium "
+              "under the mean loads at nominal speeds.")
+@click.option("--record", default="all", show_default=True,
+              help="all: keep every sample; window: drop the settling cycles.")
 @click.option("--rtol", type=float, default=1e-6, show_default=True)
 @click.option("--atol", type=float, default=None, help="Absolute tolerance [default: rtol*1e-6].")
 @click.option("--method", default="DOP853", show_default=True,
@@ -83,12 +95,17 @@ def check(model: str, allow_outside: bool) -> None:
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
               help="Result file (HDF5).")
 @_allow
-def simulate(model, t_end, rtol, atol, method, max_step, backend, output_rate, output,
-             allow_outside) -> None:
+def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, atol, method,
+             max_step, backend, output_rate, output, allow_outside) -> None:
     """Simulate MODEL and write the run to OUTPUT (HDF5)."""
+    from .atomic import check_writable
     from .simulate import simulate as run_simulation
     train = _model(model, allow_outside)
-    run = run_simulation(train, t_end=t_end, rtol=rtol, atol=atol, method=method,
+    check_writable(Path(output))         # a run that cannot be saved is not computed
+    if t_end is None and cycles is None:
+        t_end = 0.1
+    run = run_simulation(train, t_end=t_end, speed_rpm=speed_rpm, cycles=cycles, settle=settle,
+                         initial=initial, record=record, rtol=rtol, atol=atol, method=method,
                          max_step=max_step, backend=backend, output_rate=output_rate)
     run.save(output)
     click.echo(run.summary())

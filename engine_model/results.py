@@ -72,7 +72,7 @@ def _write(f, run: Run) -> None:
     f.attrs["failed_mesh"] = run.failed_mesh or ""
     for key, value in run.meta.items():
         f.attrs[key] = (json.dumps(value) if isinstance(value, (list, dict)) else
-                        "" if value is None else value)
+                        "" if value is None else _bytes_if_not_utf8(value))
     f.attrs["solver"] = json.dumps(run.stats, default=float)
     dims = {"time": run.t, "joint": _strings(run.joint_names),
             "mesh": _strings(run.mesh_names), "load": _strings(run.load_names),
@@ -97,6 +97,17 @@ def _write(f, run: Run) -> None:
         ds.attrs["long_name"] = text
         for axis, dim in enumerate(dim_names):
             ds.dims[axis].attach_scale(scales[dim])
+
+
+def _bytes_if_not_utf8(value):
+    """A path with bytes that are not UTF-8 (os.fsdecode made them surrogates) is kept as
+    those bytes; load_run gives it back with os.fsdecode, the same str."""
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            return np.bytes_(os.fsencode(value))
+    return value
 
 
 def _remove(tmp: str) -> None:
@@ -133,6 +144,7 @@ def load_run(path: str | Path) -> Run:
                         "mesh_stiffness", "mesh_damping", "mesh_law", "mesh_kind"):
                 if key in f.attrs:
                     value = f.attrs[key]
+                    value = os.fsdecode(value) if isinstance(value, bytes) else value
                     meta[key] = (json.loads(value) if key in _JSON_META else value)
                     if key == "speed_rpm":
                         meta[key] = None if value == "" else float(value)
