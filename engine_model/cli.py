@@ -109,7 +109,7 @@ def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, ato
                          max_step=max_step, backend=backend, output_rate=output_rate)
     run.save(output)
     click.echo(run.summary())
-    click.echo(f"wrote {output}")
+    click.echo(f"wrote {click.format_filename(output)}")   # shown even if not UTF-8
 
 
 @main.command()

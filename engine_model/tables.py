@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import codecs
 import csv
-import dataclasses
 import hashlib
 import io
 import math
@@ -96,7 +95,7 @@ spline on h = period/65536 follows a harmonic of order k within (5/384) (2 pi k 
 of its amplitude, 1.1e-6 at k = 1000. A longer table is resampled to this many, with a
 warning giving the largest deviation from its rows."""
 
-_CACHE: dict[tuple[str, tuple[str, str]], tuple[PeriodicTable, int, float]] = {}
+_CACHE: dict[tuple[str, tuple[str, str], str], tuple[PeriodicTable, int, float]] = {}
 _CACHE_SIZE = 16                     # tables of at most MAX_INTERVALS knots: < 3 MB each
 
 
@@ -114,7 +113,8 @@ def read_periodic_table(path: Path, columns: tuple[str, str], shown: str,
     except OSError as exc:
         raise TableError(f"cannot read the table: {exc.strerror or exc}", shown, None) from None
     sha256 = hashlib.sha256(raw).hexdigest()
-    cached = _CACHE.get((sha256, columns))
+    key = (sha256, columns, shown)
+    cached = _CACHE.get(key)
     if cached is None:
         text = _utf8(raw, shown)
         del raw
@@ -124,7 +124,7 @@ def read_periodic_table(path: Path, columns: tuple[str, str], shown: str,
         cached = table, len(angle_deg), deviation
         if len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[(sha256, columns)] = cached
+        _CACHE[key] = cached
     table, rows, deviation = cached
     if rows > MAX_INTERVALS + 1:
         span = float(np.ptp(table.values)) or 1.0
@@ -133,7 +133,7 @@ def read_periodic_table(path: Path, columns: tuple[str, str], shown: str,
                       f"largest deviation from the rows {deviation:.3g} "
                       f"({deviation / span:.2g} of the value range)", ModelWarning,
                       stacklevel=2)
-    return table if table.path == shown else dataclasses.replace(table, path=shown)
+    return table
 
 
 def _utf8(raw: bytes, shown: str) -> bytes:
@@ -246,8 +246,8 @@ def _fitted(angle_deg: np.ndarray, values: np.ndarray, shown: str, columns: tupl
     table = periodic_table_from_arrays(grid, np.interp(grid, angle_deg, values), shown,
                                        columns, sha256)
     deviation = 0.0
-    for i in range(0, len(angle_deg), 1 << 20):   # in slices: no 10^7-row temporaries
-        rows = slice(i, i + (1 << 20))
+    for i in range(0, len(angle_deg), 1 << 16):   # in slices: no row-long temporaries
+        rows = slice(i, i + (1 << 16))
         fit = table(np.radians(angle_deg[rows]))
         deviation = max(deviation, float(np.max(np.abs(fit - values[rows]))))
     return table, deviation
