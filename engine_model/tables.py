@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import codecs
 import csv
+import dataclasses
 import hashlib
 import io
 import math
@@ -95,7 +96,7 @@ spline on h = period/65536 follows a harmonic of order k within (5/384) (2 pi k 
 of its amplitude, 1.1e-6 at k = 1000. A longer table is resampled to this many, with a
 warning giving the largest deviation from its rows."""
 
-_CACHE: dict[tuple[str, tuple[str, str], str], tuple[PeriodicTable, int, float]] = {}
+_CACHE: dict[tuple[str, tuple[str, str]], tuple[PeriodicTable, int, float]] = {}
 _CACHE_SIZE = 16                     # tables of at most MAX_INTERVALS knots: < 3 MB each
 
 
@@ -113,7 +114,7 @@ def read_periodic_table(path: Path, columns: tuple[str, str], shown: str,
     except OSError as exc:
         raise TableError(f"cannot read the table: {exc.strerror or exc}", shown, None) from None
     sha256 = hashlib.sha256(raw).hexdigest()
-    key = (sha256, columns, shown)
+    key = (sha256, columns)
     cached = _CACHE.get(key)
     if cached is None:
         text = _utf8(raw, shown)
@@ -133,7 +134,7 @@ def read_periodic_table(path: Path, columns: tuple[str, str], shown: str,
                       f"largest deviation from the rows {deviation:.3g} "
                       f"({deviation / span:.2g} of the value range)", ModelWarning,
                       stacklevel=2)
-    return table
+    return table if table.path == shown else dataclasses.replace(table, path=shown)
 
 
 def _utf8(raw: bytes, shown: str) -> bytes:

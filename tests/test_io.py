@@ -120,7 +120,7 @@ def test_a_table_is_read_once_per_content_and_again_when_it_changes(tmp_path):
     path.write_text("angle_deg,torque_Nm\n" + ROWS)
     first = tables.read_periodic_table(path, COLUMNS, "t.csv")
     again = tables.read_periodic_table(path, COLUMNS, "t.csv")
-    assert again is first                                  # not parsed a second time
+    assert again.coefficients is first.coefficients         # not parsed a second time
     assert first.sha256 == tables.file_digest(path) == hashlib.sha256(path.read_bytes()).hexdigest()
     # the same size, the same mtime (ns): only the content tells the change
     before = path.stat()
