@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import os
-import resource
+import re
 import stat
 import subprocess
 import sys
@@ -157,11 +157,16 @@ def test_a_table_longer_than_the_spline_resolves_is_resampled_with_its_deviation
     deviation = np.max(np.abs(spline(np.radians(angle)) - torque))
     h = 2 * np.pi / tables.MAX_INTERVALS
     assert 0 < deviation <= 5 / 384 * h ** 4 * 10 * 200.0 ** 4
-    assert [str(w.message) for w in caught] == [
-        f"long.csv: {n + 1} rows resampled to {tables.MAX_INTERVALS + 1} evenly spaced knots "
-        f"(what the spline resolves, see docs/model-format.md#tables); largest deviation from "
-        f"the rows {deviation:.3g} ({deviation / np.ptp(values):.2g} of the value range)"]
-    assert caught[0].category is ModelWarning
+    assert len(caught) == 1 and caught[0].category is ModelWarning
+    # the numbers as printed (3 and 2 digits): within half a unit of their last digit, at
+    # most 5e-3 and 5e-2 relative; the two evaluations differ by ~1e-15 N m, nothing here
+    said = re.fullmatch(
+        rf"long\.csv: {n + 1} rows resampled to {tables.MAX_INTERVALS + 1} evenly spaced knots "
+        r"\(what the spline resolves, see docs/model-format\.md#tables\); largest deviation "
+        r"from the rows (\S+) \((\S+) of the value range\)", str(caught[0].message))
+    assert said, str(caught[0].message)
+    assert float(said[1]) == pytest.approx(deviation, rel=5e-3)
+    assert float(said[2]) == pytest.approx(deviation / np.ptp(values), rel=5e-2)
     # a table within the limit keeps its rows as knots
     short = tmp_path / "short.csv"
     short.write_text("angle_deg,torque_Nm\n" + ROWS)
