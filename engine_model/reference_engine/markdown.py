@@ -1,0 +1,56 @@
+"""The parameter tables of docs/timing-train.md (derived values), as Markdown."""
+from __future__ import annotations
+
+import numpy as np
+
+from .crank_train import orders
+from .geometry import (bearing_mass, blank, camshaft_stiffness, centres, hub_stiffness,
+                       mesh_records, pitch_diameter, speed_ratios)
+from .spec import BEARINGS, CAMSHAFT_SEGMENTS, ENGINE, EVO, GEARS, IVC, PUMP, SPEEDS, VALVES
+from .tables import crank_table, fip_delivery, fip_table
+
+
+def markdown() -> str:
+    """The parameter tables of docs/timing-train.md (derived values)."""
+    pos = centres()
+    ratio = speed_ratios()
+    lines = ["| gear | plane | z | d (mm) | b (mm) | bore (mm) | blank mass (kg) | blank J "
+             "(kg m²) | accessory J (kg m²) | centre x, y (mm) | speed / crank |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for n, g in GEARS.items():
+        m, J = blank(g)
+        x, y, _ = pos[n]
+        lines.append(f"| {n}_gear | {g.plane} | {g.teeth} | {pitch_diameter(g) * 1e3:.1f} | "
+                     f"{g.face_width * 1e3:.0f} | {g.bore * 1e3:.0f} | {m:.3f} | {J:.4g} | "
+                     f"{g.accessory_inertia:g} | {x * 1e3:.2f}, {y * 1e3:.2f} | {ratio[n]:+.5g} |")
+    lines += ["", "| mesh | gears | centre distance (mm) | backlash j_bn (µm) |", "|---|---|---|---|"]
+    for name, a, b, dist, bl in mesh_records(pos):
+        lines.append(f"| {name} | {a} – {b} | {dist * 1e3:.3f} | {bl * 1e6:.1f} |")
+    lines += ["", "| bearing | k (N/m) | ζ | mass on it (kg) | c (N s/m) | kind |",
+              "|---|---|---|---|---|---|"]
+    for n, (k, z, what) in BEARINGS.items():
+        m = bearing_mass(n)
+        lines.append(f"| {n} | {k:.3g} | {z:g} | {m:.3f} | {2 * z * np.sqrt(k * m):.4g} | {what} |")
+    lines += ["", "| valve group | m_valve (kg) | m_rocker (kg) | k_cam (N/m) | k_link (N/m) | "
+              "k_seat (N/m) | spring P (N), k (N/m) | valve area (mm²) | EVO/IVC @0.5 mm |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for kind, g in VALVES.items():
+        t = EVO if kind == "ex" else IVC
+        lines.append(f"| {kind} | {g.moving_mass:.3f} | {g.rocker_mass:.3f} | "
+                     f"{g.reduced_cam_stiffness:.4g} | {g.link_stiffness:.3g} | "
+                     f"{g.seat_stiffness:.3g} | {g.preload:g}, {g.rate:g} | "
+                     f"{g.valve_area * 1e6:.0f} | {t:.1f} |")
+    lines += ["", f"hub stiffness {hub_stiffness():.4g} N m/rad; camshaft pieces " + ", ".join(
+        f"{s}: {camshaft_stiffness(L):.4g} N m/rad" for s, _, L in CAMSHAFT_SEGMENTS)]
+    lines += ["", "| rpm | FIP delivery (mm³/stroke) | rail (bar) | FIP T min/mean/max (N m) "
+              "| crank Δω p-p (rad/s) | order 3 (rad/s) | p_max (bar) |",
+              "|---|---|---|---|---|---|---|"]
+    for rpm in SPEEDS:
+        a, T = fip_table(rpm)
+        th, d = crank_table(rpm)
+        amp = orders(th, d, 12)
+        pmax = ENGINE.cylinder_pressure(rpm, np.linspace(-20, 60, 801)).max()
+        lines.append(f"| {rpm} | {fip_delivery(rpm) * 1e9:.1f} | {PUMP.rail(rpm) / 1e5:.0f} | "
+                     f"{T.min():.1f} / {np.trapezoid(T, a) / 90:.1f} / {T.max():.1f} | "
+                     f"{d.max() - d.min():.3f} | {amp[5]:.3f} | {pmax / 1e5:.0f} |")
+    return "\n".join(lines)
