@@ -3,13 +3,14 @@
 One short run of the whole model (one engine cycle at 2000 rpm, the scipy backend, rtol 1e-6)
 is shared by the tests of its physical claims; the valve dynamics at 600 rpm and at
 over-speed are tested on the same valve groups driven by a camshaft alone
-(tools/make_timing_train.py ``valve_group_model``), which is many times faster.
+(``engine_model.reference_engine.valve_group_model``), which is many times faster.
 """
 from __future__ import annotations
 
+import math
 import re
 import shutil
-import sys
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -17,14 +18,17 @@ import pytest
 from click.testing import CliRunner
 
 import engine_model as em
+from engine_model import reference_engine
 from engine_model.cli import main
+from engine_model.gears import GearPair
+from engine_model.reference_engine import spec
+from engine_model.reference_engine.crank_train import orders
+from engine_model.reference_engine.geometry import segment_of
+from engine_model.reference_engine.tables import cam_lift, cam_phase
 from engine_model.rhs import load_torques
 from engine_model.system import build_system
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-import make_timing_train as gen  # noqa: E402
-from crank_train import orders  # noqa: E402
 
 MODEL = ROOT / "urdf" / "timing_train_i6.urdf"
 RUN_RPM = 2000
@@ -79,8 +83,8 @@ def test_gears_sit_at_their_standard_centre_distances_in_two_planes(model):
         a, b = mesh.gear_a, mesh.gear_b
         assert centre[a][2] == pytest.approx(centre[b][2], abs=1e-12)
         assert np.linalg.norm(centre[a][:2] - centre[b][:2]) == pytest.approx(
-            gen.MODULE * (teeth[a] + teeth[b]) / 2, abs=1e-9)
-        assert mesh.stiffness_source == "iso6336" and mesh.damping_ratio == gen.MESH_DAMPING_RATIO
+            spec.MODULE * (teeth[a] + teeth[b]) / 2, abs=1e-9)
+        assert mesh.stiffness_source == "iso6336" and mesh.damping_ratio == spec.MESH_DAMPING_RATIO
         assert 100e-6 <= mesh.backlash <= 200e-6          # ISO/TR 10064-2 minimum, m 3.5
     # the compound idler carries the drive from plane 1 to plane 2
     z1 = centre["idler1a_gear"]
@@ -92,7 +96,7 @@ def test_speed_ratios_cam_exactly_half_fip_one_and_a_half(model):
     sys_ = build_system(model)
     w = dict(zip(sys_.joint_names, sys_.omega_nominal))
     assert w["cam_rot"] / w["crank_rot"] == pytest.approx(0.5, rel=1e-12)
-    assert w["fip_rot"] / w["crank_rot"] == pytest.approx(gen.FIP_RATIO, rel=1e-12)
+    assert w["fip_rot"] / w["crank_rot"] == pytest.approx(spec.FIP_RATIO, rel=1e-12)
     for seg in ("camshaft_56_rot", "camshaft_34_rot", "camshaft_12_rot"):
         assert w[seg] == pytest.approx(w["cam_rot"], rel=1e-12)
 
@@ -107,7 +111,7 @@ def test_check_prints_what_it_derived():
 
 
 # --- the tables -------------------------------------------------------------------------
-@pytest.mark.parametrize("rpm", gen.SPEEDS)
+@pytest.mark.parametrize("rpm", spec.SPEEDS)
 def test_speed_tables_exist_and_have_the_right_shape(model, rpm):
     m = model.with_speed(rpm)
     drive = m.drives[0]
@@ -127,7 +131,7 @@ def test_speed_tables_exist_and_have_the_right_shape(model, rpm):
 
 
 def test_fip_peaks_near_200_n_m_at_full_load(model):
-    peaks = [model.with_speed(r).load("fip").table.values.max() for r in gen.SPEEDS]
+    peaks = [model.with_speed(r).load("fip").table.values.max() for r in spec.SPEEDS]
     assert 185.0 <= max(peaks) <= 210.0
 
 
@@ -144,24 +148,108 @@ def test_fip_phase_moves_the_curve_forward(model):
                                rtol=1e-12, atol=1e-9)
 
 
-def _same_text(a: str, b: str) -> bool:
-    """Equal texts, numbers compared to 1e-7 relative (the static equilibrium that sets the
-    gear joints' initial positions is solved in floating point)."""
-    number = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
-    if number.sub("#", a) != number.sub("#", b):
-        return False
-    x = np.array([float(v) for v in number.findall(a)])
-    y = np.array([float(v) for v in number.findall(b)])
-    return x.shape == y.shape and bool(np.all(np.abs(x - y) <= 1e-7 * np.abs(y) + 1e-15))
+# --- the committed model and tables are the library's output --------------------------
+NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
-def test_committed_files_are_the_generators_output():
-    assert _same_text(MODEL.read_text(), gen.urdf_text())
-    t = ROOT / "torques"
-    assert (t / "cam_intake.csv").read_text() == gen.csv_text("angle_deg,lift_m",
-                                                              *gen.cam_table("in"))
-    assert (t / "fip_1200.csv").read_text() == gen.csv_text("angle_deg,torque_Nm",
-                                                            *gen.fip_table(1200))
+def _last_digit(token: str) -> float:
+    """One unit in the last digit a number is written with ("0.00123" -> 1e-5)."""
+    return 10.0 ** Decimal(token).as_tuple().exponent
+
+
+def _column_scales(text: str) -> dict[int, float]:
+    """A CSV table's largest |value| per column."""
+    rows = np.array([[float(v) for v in line.split(",")] for line in text.splitlines()[1:]])
+    return dict(enumerate(np.abs(rows).max(axis=0)))
+
+
+def _differences(committed: str, generated: str, csv: bool) -> list[str]:
+    """Where the generated text differs from the committed one beyond what another CPU's
+    round-off can change: the text between the numbers must be equal, each number equal to
+    one unit of its last written digit (a value that round-off moves across a rounding
+    boundary of the written digits flips that digit) plus the computation's own spread:
+
+    * tables: 3e-9 of the column's largest |value|. The crank-train chain stops the
+      heat-release secant at 1e-9 of the indicated work, so two machines whose round-off
+      takes different iterates each land within 1e-9 of the root (2e-9 apart), and the
+      pressure ODE (DOP853, rtol 1e-10) adds at most 1e-9 if its step sequence differs;
+      the pressure, gas torque, speed fluctuation and gas force scale with the heat release.
+      The FIP, coolant and cam tables are round-off only (< 1e-12 of their scale).
+    * the model file: 1e-10 in its SI units. The only numbers not computed by a few
+      correctly rounded operations from the specification are the static gear rotations
+      (and the valve states that follow them). They solve J phi = -r with cond(J) = 660,
+      J by forward differences of step 1e-6 rad, whose entries (k r^2 ~ 1e7 N m/rad) carry
+      round-off below 4e-12 of their size: |d phi| <= 660 x 4e-12 x max|phi| (5.5e-3 rad)
+      = 1.5e-11 rad; the valves' lift moves by the cam slope (< 0.03 m/rad) times that."""
+    if NUMBER.sub("#", committed) != NUMBER.sub("#", generated):
+        return ["the text between the numbers differs"]
+    scales = _column_scales(committed) if csv else {}
+    bad = []
+    for line_no, (a, b) in enumerate(zip(committed.splitlines(), generated.splitlines()), 1):
+        for column, (x, y) in enumerate(zip(NUMBER.findall(a), NUMBER.findall(b))):
+            spread = 3e-9 * scales[column] if csv and line_no > 1 else 1e-10
+            tolerance = max(_last_digit(x), _last_digit(y)) + spread
+            if abs(float(x) - float(y)) > tolerance:
+                bad.append(f"line {line_no}: {x} != {y}")
+    return bad
+
+
+def test_committed_model_and_tables_are_the_reference_engines_output(tmp_path):
+    """Every file the library writes (urdf/timing_train_i6.urdf and the 62 tables) matches
+    the committed one. ``tools/make_timing_train.py --check`` compares byte for byte (equal
+    on the AVX2 machine that wrote them, also with NPY_DISABLE_CPU_FEATURES=X86_V3 and
+    OPENBLAS_CORETYPE=Nehalem); the test allows what another CPU's libm/SIMD/BLAS round-off
+    can change (numpy's AVX-512 exp/sin/cos are not correctly rounded), see
+    ``_differences``."""
+    written = reference_engine.write_outputs(tmp_path)
+    assert len(written) == 1 + 2 + 4 * len(spec.SPEEDS)
+    assert not list(tmp_path.rglob("*.tmp"))                     # nothing half-written left
+    for path in written:
+        rel = path.relative_to(tmp_path)
+        committed = (ROOT / rel).read_text()
+        bad = _differences(committed, path.read_text(), csv=rel.suffix == ".csv")
+        assert not bad, f"{rel}: " + "; ".join(bad[:5])
+    assert reference_engine.out_of_date(tmp_path) == []
+
+
+def test_committed_file_differences_are_found():
+    """The comparison above catches a changed digit beyond the tolerance and changed text."""
+    text = (ROOT / "torques" / "fip_1200.csv").read_text()
+    lines = text.splitlines()
+    angle, value = lines[40].split(",")
+    changed = "\n".join(lines[:40] + [f"{angle},{float(value) * (1 + 1e-7)!r}"]
+                        + lines[41:]) + "\n"
+    assert _differences(text, changed, csv=True) == [f"line 41: {value} != "
+                                                      f"{float(value) * (1 + 1e-7)!r}"]
+    model = MODEL.read_text()
+    assert _differences(model, model.replace('damping_ratio="0.1"', 'damping_ratio="0.2"'),
+                        csv=False)
+    assert _differences(model, model.replace("crank_idler1", "crank_idler9"), csv=False)
+
+
+def test_place_gear_at_the_operating_centre_distance_of_shifted_gears():
+    """place_gear puts gear 2 at the zero-backlash centre distance of the pair's profile
+    shifts, computed here independently: inv(a_w) = inv(a) + 2 (x1 + x2) tan(a) / (z1 + z2)
+    solved by bisection, a_w = m (z1 + z2) / 2 cos(a) / cos(a_w) (ISO 21771)."""
+    m, z1, z2, x1, x2, alpha = 3.5e-3, 45, 60, 0.3, 0.15, math.radians(20.0)
+    target = math.tan(alpha) - alpha + 2 * (x1 + x2) * math.tan(alpha) / (z1 + z2)
+    lo, hi = alpha, math.radians(40.0)
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if math.tan(mid) - mid < target else (lo, mid)
+    a_w = m * (z1 + z2) / 2 * math.cos(alpha) / math.cos(lo)
+    assert a_w > m * (z1 + z2) / 2                                 # positive shifts: wider
+    pair = GearPair(z1=z1, z2=z2, module=m, pressure_angle_deg=20.0, face_width=0.02,
+                    x1=x1, x2=x2)
+    centre = np.array([0.1, -0.2, 0.04])
+    placed = reference_engine.place_gear(centre, pair, 120.0)
+    expected = centre + a_w * np.array([math.cos(math.radians(120)),
+                                        math.sin(math.radians(120)), 0.0])
+    np.testing.assert_allclose(placed, expected, rtol=0, atol=1e-15)
+    assert reference_engine.place_gear(centre, pair, 120.0, z=0.0)[2] == 0.0
+    unshifted = GearPair(z1=z1, z2=z2, module=m, pressure_angle_deg=20.0, face_width=0.02)
+    assert np.linalg.norm(reference_engine.place_gear(centre, unshifted, -20.0) - centre) \
+        == pytest.approx(m * (z1 + z2) / 2, rel=1e-14)
 
 
 # --- the run ------------------------------------------------------------------------------
@@ -293,18 +381,18 @@ def _valve_errors(run, groups):
     out = {}
     for cyl, kind in groups:
         name = f"cyl{cyl}_{kind}"
-        camshaft = "camshaft_rot" if "camshaft_rot" in run.joint_names else gen.segment_of(cyl)
-        lift, _ = gen.cam_lift(kind, np.degrees(run.q(camshaft)) - gen.cam_phase(kind, cyl))
+        camshaft = "camshaft_rot" if "camshaft_rot" in run.joint_names else segment_of(cyl)
+        lift, _ = cam_lift(kind, np.degrees(run.q(camshaft)) - cam_phase(kind, cyl))
         y = run.q(f"{name}_valve")
-        out[name] = (y.max(), np.abs(y - gen.ROCKER_RATIO * lift).max(),
+        out[name] = (y.max(), np.abs(y - spec.ROCKER_RATIO * lift).max(),
                      run.mesh_state(f"{name}_cam").min())
     return out
 
 
 def test_valves_follow_their_cams_in_the_run(run):
-    for name, (top, error, state) in _valve_errors(run, gen.ALL_GROUPS).items():
+    for name, (top, error, state) in _valve_errors(run, spec.ALL_GROUPS).items():
         assert state == 1, name                                   # never leaves its lobe
-        assert top == pytest.approx(gen.VALVES[name[-2:]].lobe.valve_lift, abs=0.3e-3), name
+        assert top == pytest.approx(spec.VALVES[name[-2:]].lobe.valve_lift, abs=0.3e-3), name
         assert error < 0.4e-3, name                               # elastic shortening only
 
 
@@ -312,7 +400,7 @@ def _valve_group_run(tree, rpm, gas_rpm, start_deg, end_deg):
     for name in ("cam_intake.csv", "cam_exhaust.csv", f"gas_exhaust_{gas_rpm}.csv"):
         shutil.copy(ROOT / "torques" / name, tree.root / "torques")
     groups = ((1, "in"), (3, "ex"))      # cylinder 1's intake and 3's exhaust open together
-    path = tree.write("valves.urdf", gen.valve_group_model(groups, rpm, gas_rpm, start_deg))
+    path = tree.write("valves.urdf", reference_engine.valve_group_model(groups, rpm, gas_rpm, start_deg))
     omega_cam = rpm * np.pi / 60
     run = em.simulate(em.load_model(path), t_end=np.radians(end_deg - start_deg) / omega_cam)
     return run, groups
@@ -322,7 +410,7 @@ def test_valve_lift_follows_the_cam_without_lift_off_at_600_rpm(tree):
     run, groups = _valve_group_run(tree, 600, 600, 155.0, 330.0)
     for name, (top, error, state) in _valve_errors(run, groups).items():
         assert state == 1 and len(run.contact_events(f"{name}_cam")) == 0, name
-        assert top == pytest.approx(gen.VALVES[name[-2:]].lobe.valve_lift, abs=0.1e-3), name
+        assert top == pytest.approx(spec.VALVES[name[-2:]].lobe.valve_lift, abs=0.1e-3), name
         assert error < 0.3e-3, name
         seat = run.contact_events(f"{name}_seat")
         assert (seat.after == 0).sum() >= 1 and (seat.after == 1).sum() >= 1   # opens, closes

@@ -8,10 +8,16 @@ imported from ../shared/baseline; cases that need it are skipped without it.
 """
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import pytest
 
-from engine_model.validation import ReferenceUnavailable, Settings, Workspace
-from engine_model.validation import cases
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:       # the checkout: its validation/ package (not in the wheel)
+    sys.path.insert(0, str(ROOT))
+from validation import ReferenceUnavailable, Settings, Workspace  # noqa: E402
+from validation import cases  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -14,13 +14,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
+if str(ROOT) not in sys.path:       # the checkout: its validation/ package (not in the wheel)
     sys.path.insert(0, str(ROOT))
 
 
 def main(argv=None) -> int:
-    from engine_model.validation import (CASES, ReferenceUnavailable, Settings, run_cases,
-                                         write_report)
+    from validation import CASES, ReferenceUnavailable, Settings, run_cases, write_report
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "validation",
                         help="output folder (default: validation/)")

@@ -6,6 +6,7 @@ the figures that show them. Nothing here knows about a particular case.
 """
 from __future__ import annotations
 
+import importlib.util
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,9 +14,10 @@ from typing import Literal
 
 import numpy as np
 
-from ..errors import EngineModelError
+from engine_model.errors import EngineModelError
 
-ROOT = Path(__file__).resolve().parents[2]
+# validation/ sits at the top of the checkout, beside urdf/ and torques/ (not in the wheel)
+CHECKOUT = Path(__file__).resolve().parents[1]
 
 
 class ReferenceUnavailable(EngineModelError):
@@ -112,7 +114,7 @@ class Settings:
     """How much to compute. ``full`` is the report; ``light`` the test suite's variant:
     shorter runs and fewer sweep points, the same claims and tolerances."""
     light: bool = False
-    root: Path = ROOT
+    root: Path = CHECKOUT
     out_dir: Path | None = None        # where figures go; None: no figures
     jobs: int = 1                      # processes for the Kahraman-Singh sweeps (up, down)
 
@@ -215,18 +217,22 @@ def mesh_force_integrals(run, mesh: str, stiffness: float, damping: float,
 
 
 # --- the thesis-method peer ---------------------------------------------------------------
-def load_peer(root: Path = ROOT):
-    """Import ../shared/baseline/thesis_method.py from beside the project (never copied)."""
-    path = (root.parent / "shared" / "baseline").resolve()
-    if not (path / "thesis_method.py").is_file():
-        raise ReferenceUnavailable(f"the thesis-method peer is not at {path}/thesis_method.py")
-    if str(path) not in sys.path:
-        sys.path.insert(0, str(path))
-    import thesis_method
-    return thesis_method
+def load_peer(root: Path = CHECKOUT):
+    """Import ../shared/baseline/thesis_method.py from beside the checkout ``root`` (never
+    copied), from its file: nothing is put on sys.path."""
+    path = (root.parent / "shared" / "baseline" / "thesis_method.py").resolve()
+    if not path.is_file():
+        raise ReferenceUnavailable(f"the thesis-method peer is not at {path}")
+    if "thesis_method" in sys.modules:
+        return sys.modules["thesis_method"]
+    spec = importlib.util.spec_from_file_location("thesis_method", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["thesis_method"] = module
+    spec.loader.exec_module(module)
+    return module
 
 
-def t1_table(root: Path = ROOT) -> tuple[np.ndarray, np.ndarray]:
+def t1_table(root: Path = CHECKOUT) -> tuple[np.ndarray, np.ndarray]:
     """The generic T1 table as (angle deg, torque N m), read from torques/generic_t1.csv."""
     data = np.loadtxt(root / "torques" / "generic_t1.csv", delimiter=",", skiprows=1)
     return data[:, 0], data[:, 1]

@@ -130,7 +130,7 @@ def linear_free(ws: Workspace) -> CaseResult:
         f"`urdf/gear_pair_linear.urdf` with `.without_loads()`, 0-{t_end * 1e3:g} ms at rtol "
         f"{PROJECT_RTOL:g} (DOP853), against the thesis' Appendix A eigen-solution in the "
         f"reduced coordinates (y1, y2, d), written out independently in "
-        f"`engine_model/validation/appendix_a.py` from the Table 2.1 numbers. Started from "
+        f"`validation/appendix_a.py` from the Table 2.1 numbers. Started from "
         f"rest in the bearings with the initial speeds' mesh velocity mismatch "
         f"d'(0) = r1 w1 + r2 w2.", merits)
     path = ws.figure("linear_free.png")

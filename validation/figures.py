@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plots import pyplot, save_figure
+from engine_model.plots import pyplot, save_figure
 
 DPI = 80
 PROJECT = dict(color="tab:blue", lw=1.0)

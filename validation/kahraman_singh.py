@@ -132,7 +132,7 @@ class Mapping:
 
     @classmethod
     def from_model(cls, model) -> "Mapping":
-        from ..system import build_system
+        from engine_model.system import build_system
         sys = build_system(model)
         if len(sys.free_dof) != 1 or len(model.meshes) != 1 or len(model.loads) != 1:
             raise ValueError("the Kahraman-Singh model has one free joint, one mesh, one load")
