@@ -152,9 +152,16 @@ def test_fip_phase_moves_the_curve_forward(model):
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
-def _last_digit(token: str) -> float:
-    """One unit in the last digit a number is written with ("0.00123" -> 1e-5)."""
-    return 10.0 ** Decimal(token).as_tuple().exponent
+def _rounding_step(x: str, y: str) -> float:
+    """How far two written numbers can be apart when one value, rounded by its format, falls
+    either side of a rounding boundary: one unit in the last digit, if the format cut any.
+    Every format the files use keeps 6 or more significant digits (%g, .6g, .9g, .12g,
+    repr), and of two neighbours at least one ends in a non-zero digit, so a pair in which
+    neither has 6 digits was written exactly (0.1 and 0.2 are a change, not a rounding)."""
+    dx, dy = Decimal(x).as_tuple(), Decimal(y).as_tuple()
+    if max(len(dx.digits), len(dy.digits)) < 6:
+        return 0.0
+    return 10.0 ** max(dx.exponent, dy.exponent)
 
 
 def _column_scales(text: str) -> dict[int, float]:
@@ -165,9 +172,10 @@ def _column_scales(text: str) -> dict[int, float]:
 
 def _differences(committed: str, generated: str, csv: bool) -> list[str]:
     """Where the generated text differs from the committed one beyond what another CPU's
-    round-off can change: the text between the numbers must be equal, each number equal to
-    one unit of its last written digit (a value that round-off moves across a rounding
-    boundary of the written digits flips that digit) plus the computation's own spread:
+    round-off can change: the text between the numbers must be equal, each number equal up
+    to one unit of its last written digit (``_rounding_step``: a value that round-off moves
+    across a rounding boundary of the written digits flips that digit) plus the
+    computation's own spread:
 
     * tables: 3e-9 of the column's largest |value|. The crank-train chain stops the
       heat-release secant at 1e-9 of the indicated work, so two machines whose round-off
@@ -188,7 +196,7 @@ def _differences(committed: str, generated: str, csv: bool) -> list[str]:
     for line_no, (a, b) in enumerate(zip(committed.splitlines(), generated.splitlines()), 1):
         for column, (x, y) in enumerate(zip(NUMBER.findall(a), NUMBER.findall(b))):
             spread = 3e-9 * scales[column] if csv and line_no > 1 else 1e-10
-            tolerance = max(_last_digit(x), _last_digit(y)) + spread
+            tolerance = _rounding_step(x, y) + spread
             if abs(float(x) - float(y)) > tolerance:
                 bad.append(f"line {line_no}: {x} != {y}")
     return bad
