@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 
 from .spec import SPEEDS
-from .tables import coolant_table, crank_table, csv_text, cam_table, fip_table, gas_table
+from .tables import cam_table, coolant_table, crank_table, csv_text, fip_table, gas_table
 from .urdf import urdf_text
 
 MODEL = Path("urdf") / "timing_train_i6.urdf"

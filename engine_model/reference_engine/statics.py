@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from engine_model.loader import load_model
 from engine_model.contact import contact_state
+from engine_model.loader import load_model
 from engine_model.rhs import RightHandSide, kinematics
 from engine_model.system import build_system
 
@@ -31,9 +31,10 @@ def static_gear_positions(draft: str) -> dict[str, float]:
     """The gear train's quasi-static equilibrium under the mean loads, the crank and the
     bearings held: the rotations (each mesh on the flank that carries its mean load) and
     camshaft twists that the model text ``draft`` (no valvetrain, loads at their means:
-    ``urdf.draft_text``) gives. Starting there instead of from mid-backlash spares a run the
-    transient of the teeth taking up their backlash. The bearings start at zero, so the
-    gear centres, and the lines of action and stiffness derived from them, stay nominal.
+    ``urdf.model_text(..., statics=True)``) gives. Starting there instead of from
+    mid-backlash spares a run the transient of the teeth taking up their backlash. The
+    bearings start at zero, so the gear centres, and the lines of action and stiffness
+    derived from them, stay nominal.
     Returns joint -> angle (rad)."""
     model = load_model_text(draft, {})
     s = build_system(model)

@@ -10,7 +10,8 @@ from .spec import (BEARINGS, CAMSHAFT_DAMPING_RATIO, CAMSHAFT_INERTIA, CAMSHAFT_
 
 
 def inertial_xml(mass, izz, ixx=None):
-    """A URDF inertial at the link origin: mass (kg), izz and ixx = iyy (kg m^2; default izz / 2)."""
+    """A URDF inertial at the link origin: mass (kg), izz and ixx = iyy (kg m^2; default
+    izz / 2)."""
     ixx = izz / 2 if ixx is None else ixx
     return (f'<inertial><origin xyz="0 0 0"/><mass value="{mass:.6g}"/>'
             f'<inertia ixx="{ixx:.6g}" iyy="{ixx:.6g}" izz="{izz:.6g}" ixy="0" ixz="0" '
