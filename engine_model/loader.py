@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import absorber as absorber_element
 from .errors import ModelError, ModelWarning
 from .model import (CONTACT_LAWS, Bearing, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
                     Load, Mesh, Spring)
@@ -25,7 +26,7 @@ from .xmlsafe import XmlDocument, parse_xml
 
 NAMESPACE = "urn:engine-model:gear-train:1"
 NAMESPACE_PREFIX = "urn:engine-model:gear-train:"
-TOP_LEVEL = ("mesh", "load", "drive", "initial", "gravity", "contact", "spring")
+TOP_LEVEL = ("mesh", "load", "drive", "initial", "gravity", "contact", "spring", "absorber")
 IN_LINK = ("gear",)
 IN_JOINT = ("bearing",)
 IN_LOAD = ("harmonic",)
@@ -44,6 +45,7 @@ ATTRIBUTES = {
     "drive": ("joint", "speed", "speed_rpm", "file", "scale"),
     "initial": ("joint", "velocity", "position"),
     "gravity": ("xyz",),
+    "absorber": absorber_element.ATTRIBUTES,
 }
 SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic")
 LOAD_COLUMNS = ("angle_deg", "torque_Nm")
@@ -216,6 +218,11 @@ class _Reader:
             if bearing.joint in spring_joints:
                 raise ModelError(f"joint '{bearing.joint}' has both an <em:bearing> and an "
                                  f"<em:spring>", self.shown, bearing.line)
+        absorbers = []
+        for element in elements["absorber"]:
+            absorbers.append(self.read_absorber(element, gears, links, spring_joints | {
+                b.joint for b in bearings}, {a.gear for a in absorbers}))
+            springs += absorber_element.dampers(absorbers[-1])
         self.rpm = None
         drives = self.read_drives(elements["drive"], joint_by_name)
         if len(drives) == 1:
@@ -240,7 +247,7 @@ class _Reader:
             drives=tuple(drives), initial_velocity=tuple(velocity),
             initial_position=tuple(position), gravity=gravity,
             referenced_files=tuple(self.files), allow_outside=self.allow_outside,
-            fixed_joints=tuple(self.fixed))
+            fixed_joints=tuple(self.fixed), absorbers=tuple(absorbers))
         from .system import check_with_pinocchio, resolve_meshes
         try:
             train = resolve_meshes(train, self.fail_for_line)
@@ -640,6 +647,20 @@ class _Reader:
                                 self.doc.line(element), template))
         self.rpm = None
         return drives
+
+    def read_absorber(self, element, gears, links, taken, done):
+        """<em:absorber>, checked against its bodies by engine_model/absorber.py."""
+        self.check_attributes("absorber", element, "absorber")
+        what = f"absorber on '{element.attrib.get('gear', '')}'"
+        values = {k: self.number(element, k, what, unit, default=d, minimum=low, strictly=s)
+                  for k, unit, d, low, s in absorber_element.NUMBERS}
+        try:
+            return absorber_element.from_urdf(
+                self.text(element, "gear", "absorber"), values, {g.link for g in gears}, done,
+                self.joint_elements, links, taken, self.doc.line(element))
+        except absorber_element.AbsorberMismatch as exc:
+            raise self.fail(f"{what}: {exc}", element if exc.element is None else exc.element
+                            ) from None
 
     def read_initial(self, elements, joints: dict[str, Joint]):
         velocity, position, seen = [], [], set()

@@ -217,6 +217,7 @@ class GearTrain:
     referenced_files: tuple[tuple[str, str], ...] = field(default=())  # (path, sha256)
     allow_outside: bool = False          # as loaded: may tables leave the model's tree?
     fixed_joints: tuple[tuple[str, str, str], ...] = ()   # (name, parent, child): merged bodies
+    absorbers: tuple = ()                # engine_model.absorber.Absorber, one per gear
 
     @property
     def speed_rpm(self) -> float | None:
@@ -368,6 +369,8 @@ class GearTrain:
         for d in self.drives:
             extra = f" + {d.scale:g} x table {d.table.path}" if d.table is not None else ""
             lines.append(f"  drive on {d.joint}: {d.speed:.6g} rad/s{extra}")
+        for a in self.absorbers:
+            lines += a.describe_lines(self)
         if self.initial_velocity:
             lines.append("  initial velocities: " + ", ".join(
                 f"{n} {v:.6g}" for n, v in self.initial_velocity))

@@ -21,7 +21,7 @@ PACKAGE = ROOT / "engine_model"
 # longest prefix wins.
 LAYERS = [
     ("base", ["errors", "atomic", "xmlsafe", "paths", "gears", "version"]),
-    ("description", ["model", "tables"]),
+    ("description", ["model", "tables", "absorber"]),
     ("reader", ["loader", "spec", "reference_engine"]),
     ("system", ["system", "kinematics"]),
     ("physics", ["physics", "contact", "rhs", "compiled.pack", "compiled.kernels"]),
