@@ -114,11 +114,14 @@ class Absorber:
                  f"gear {self.gear_inertia:.6g} kg m^2 + pendulums locked "
                  f"{self.locked_inertia:.6g} kg m^2"]
         for name, order in load_orders(train, self.gear):
-            value = self.effective_inertia(order)
+            if abs(order - self.tuned_order) <= 1e-9 * self.tuned_order:
+                lines.append(f"    load {name}: order {order:.6g} of {self.gear}: exactly tuned "
+                             f"(effective inertia infinite in the linear, undamped theory)")
+                continue
+            value = self.effective_inertia(order).real
             lines.append(f"    load {name}: order {order:.6g} of {self.gear}: effective "
-                         f"inertia {value.real:.6g} kg m^2 "
-                         f"({abs(self.gear_inertia / value) if value != 0 else math.inf:.4g} "
-                         f"x the gear's speed response without the absorber)")
+                         f"inertia {value:.6g} kg m^2 (a free gear's order response x "
+                         f"J/J_eff = {self.gear_inertia / value:.4g})")
         return lines
 
     def urdf_bodies(self, indent: str = "  ") -> list[str]:

@@ -17,6 +17,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+from ..absorber import MAX_COUNT, Absorber
 from ..gears import GearPair
 from .document import Section, SpecDocument, SpecError, did_you_mean
 
@@ -28,12 +29,14 @@ GEAR_DEFAULTS = ("module", "pressure_angle", "face_width", "helix_angle", "profi
 MESH_DEFAULTS = ("backlash", "damping_ratio", "law")
 DEFAULT_KEYS = GEAR_DEFAULTS + MESH_DEFAULTS + ("plane_spacing",)
 GEAR_KEYS = ("name", "teeth", "mass", "inertia", "added_inertia", "at", "mesh_with", "angle",
-             "shaft", "plane", "shaft_stiffness", "shaft_damping", "bearings", "note") \
+             "shaft", "plane", "shaft_stiffness", "shaft_damping", "bearings", "note",
+             "absorber") \
     + GEAR_DEFAULTS
 MESH_KEYS = ("gears", "name", "backlash", "stiffness", "damping", "damping_ratio", "law")
 DRIVE_KEYS = ("gear", "speed_rpm", "file", "scale", "harmonics")
 LOAD_KEYS = ("name", "gear", "torque", "file", "scale", "phase", "mean", "harmonics", "note")
 LAWS = ("thesis", "elastobacklash")
+ABSORBER_KEYS = ("count", "mass", "pivot_radius", "length", "inertia", "damping")
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,7 @@ class GearSpec:
     bearing_damping: float = 0.0
     speed: float = 0.0             # rad/s, nominal
     note: str = ""
+    absorber: Absorber | None = None   # centrifugal pendulums on this gear
 
     @property
     def pitch_diameter(self) -> float:
@@ -293,12 +297,56 @@ def _place_one(s: Section, way: str, other: GearSpec | None, data: dict, default
     shaft_k = (s.number("shaft_stiffness", "N m/rad", minimum=0.0, strictly=True)
                if s.has("shaft_stiffness") else None)
     note = s.data.get("note", "")
+    absorber = _absorber(s, data, inertia + added, compound and shaft_k is None) \
+        if s.has("absorber") else None
     return GearSpec(s.data["name"], mass=mass, inertia=inertia + added, mass_source=source,
                     centre=centre, line=s.line(), shaft_of=other.name if compound else None,
                     shaft_stiffness=shaft_k,
                     shaft_damping=s.number("shaft_damping", "N m s/rad", 0.0, minimum=0.0),
                     bearings=bearings and not compound, bearing_stiffness=stiff,
-                    bearing_damping=damp, note=str(note), **data)
+                    bearing_damping=damp, note=str(note), absorber=absorber, **data)
+
+
+class _Inline(Section):
+    """An inline table of a section (``absorber = { ... }``): its messages name the section,
+    the key that holds it and that key's line."""
+
+    def __init__(self, owner: Section, key: str):
+        super().__init__(owner.doc, key, None, owner.data[key], owner.line(key), {})
+        self.owner, self.key = owner, key
+
+    @property
+    def label(self) -> str:
+        return f"{self.owner.label}: {self.key}"
+
+
+def _absorber(s: Section, data: dict, gear_inertia: float, rigid_compound: bool) -> Absorber:
+    """``absorber = { count, mass, pivot_radius, length[, inertia, damping] }`` of a gear."""
+    if not isinstance(s.data["absorber"], dict):
+        raise s.fail("'absorber' must be a table { count = N, mass = kg, pivot_radius = m, "
+                     "length = m }", "absorber")
+    if rigid_compound:
+        raise s.fail("absorber: a compound gear on a rigid shaft has no joint of its own; put "
+                     "the absorber on the gear whose shaft carries it", "absorber")
+    a = _Inline(s, "absorber")
+    a.check_keys(ABSORBER_KEYS)
+    count = a.integer("count", 1)
+    if count > MAX_COUNT:
+        raise a.fail(f"'count' must be <= {MAX_COUNT}, got {count}", "count")
+    radius = a.number("pivot_radius", "m", minimum=0.0, strictly=True)
+    length = a.number("length", "m", minimum=0.0, strictly=True)
+    for key, value in (("pivot_radius", radius), ("length", length)):
+        if value > 1.0:
+            raise a.fail(f"'{key}' {value:g} m is implausible; was it given in mm?", key)
+    root = 0.5 * data["module"] * (data["teeth"] / math.cos(math.radians(data["helix_angle"]))
+                                   - 2.5)
+    if radius + length >= root:
+        raise a.fail(f"the pendulum masses at pivot_radius + length = "
+                     f"{(radius + length) * 1e3:.6g} mm reach the gear's root circle "
+                     f"({root * 1e3:.6g} mm)", "length")
+    return Absorber(s.data["name"], count, a.number("mass", "kg", minimum=0.0, strictly=True),
+                    radius, length, a.number("inertia", "kg m^2", 0.0, minimum=0.0),
+                    a.number("damping", "N m s/rad", 0.0, minimum=0.0), gear_inertia)
 
 
 def _meshes(doc: SpecDocument, by_name, gears: dict[str, GearSpec], defaults: Section

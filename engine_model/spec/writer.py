@@ -96,6 +96,19 @@ def _rot_of(g: GearSpec, by_name: dict[str, GearSpec]) -> str:
 
 
 def _gear(g: GearSpec, by_name: dict[str, GearSpec]) -> list[str]:
+    return _gear_bodies(g, by_name) + (_absorber(g) if g.absorber is not None else [])
+
+
+def _absorber(g: GearSpec) -> list[str]:
+    a = g.absorber
+    return [comment(f"absorber on {g.name}: {a.count} centrifugal pendulums of {a.mass:g} kg, "
+                    f"pivots on R = {a.pivot_radius * 1e3:g} mm, length L = "
+                    f"{a.length * 1e3:g} mm: tuned order sqrt(m R L / (m L^2 + I)) = "
+                    f"{a.tuned_order:.6g}; the bodies below, described by <em:absorber>"),
+            *a.urdf_bodies(indent=""), a.element()]
+
+
+def _gear_bodies(g: GearSpec, by_name: dict[str, GearSpec]) -> list[str]:
     d = g.pitch_diameter
     rpm = g.speed * 60 / (2 * math.pi)
     where = (f"on the shaft of {g.shaft_of}" if g.shaft_of
