@@ -28,8 +28,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Spring
-
 ATTRIBUTES = ("gear", "count", "mass", "pivot_radius", "length", "inertia", "damping")
 # (attribute, unit, default (None: required), minimum, strictly above it)
 NUMBERS = (("count", "", None, 1.0, False), ("mass", "kg", None, 0.0, True),
@@ -178,13 +176,6 @@ def load_orders(train, gear: str) -> list[tuple[str, float]]:
     return out
 
 
-def dampers(absorber: Absorber) -> list[Spring]:
-    """The viscous dampers on the pendulum joints (none without damping)."""
-    if not absorber.damping:
-        return []
-    return [Spring(j, 0.0, absorber.damping, 0.0, absorber.line) for j in absorber.joints]
-
-
 # --- the check of a file's bodies against the element --------------------------------------
 class AbsorberMismatch(ValueError):
     """What is wrong, and the XML element it is about (None: the <em:absorber> itself)."""
@@ -254,12 +245,13 @@ def check_bodies(absorber: Absorber, joints: dict, links: dict, gear_axis: np.nd
     a = absorber
     axis = gear_axis / np.linalg.norm(gear_axis)
     first = None
+    missing = [name for name in a.joints if name not in joints]
+    if missing:
+        raise AbsorberMismatch(f"no joint '{missing[0]}' (count {a.count} needs "
+                               f"{a.joints[0]} .. {a.joints[-1]})")
     for i in range(1, a.count + 1):
         name, link = pivot_joint(a.gear, i), pendulum_link(a.gear, i)
-        joint = joints.get(name)
-        if joint is None:
-            raise AbsorberMismatch(f"no joint '{name}' (count {a.count} needs "
-                                   f"{a.joints[0]} .. {a.joints[-1]})")
+        joint = joints[name]
         what = f"pendulum joint '{name}'"
         if joint.attrib.get("type") not in ("revolute", "continuous"):
             raise AbsorberMismatch(f"{what} must be revolute, got "

@@ -222,7 +222,8 @@ class _Reader:
         for element in elements["absorber"]:
             absorbers.append(self.read_absorber(element, gears, links, spring_joints | {
                 b.joint for b in bearings}, {a.gear for a in absorbers}))
-            springs += absorber_element.dampers(absorbers[-1])
+            a = absorbers[-1]       # its dampers, on the pendulum joints
+            springs += [Spring(j, 0.0, a.damping, 0.0, a.line) for j in a.joints if a.damping]
         self.rpm = None
         drives = self.read_drives(elements["drive"], joint_by_name)
         if len(drives) == 1:

@@ -252,3 +252,182 @@ def test_free_swing_on_a_steadily_turning_rotor_is_the_exact_pendulum(folder, am
         assert period / linear - 1 == pytest.approx(0.0663, abs=5e-4)
     assert np.abs(run.energy_balance_error()).max() <= 1e-6 * np.abs(run.work_in).max()
     assert run.stats["backend"].startswith("scipy")     # configuration-dependent mass matrix
+
+
+# --- the element and its bodies: one-line errors naming file, line and thing -----------------
+def bad_file(folder: Path, old: str, new: str, extra: str = "") -> tuple[Path, str]:
+    text = rotor_urdf(Absorber("rotor", COUNT, MASS, R, L), order=1.6, torque=1.0,
+                      phase_deg=0.0)
+    assert old in text
+    text = text.replace(old, new, 1).replace("</robot>", extra + "</robot>")
+    path = folder / "bad.urdf"
+    path.write_text(text)
+    return path, text
+
+
+def line_of(text: str, fragment: str) -> int:
+    return text[:text.index(fragment)].count("\n") + 1
+
+
+ELEMENT = '<em:absorber gear="rotor" count="2" mass="0.444" pivot_radius="0.06" length="0.015"/>'
+
+
+@pytest.mark.parametrize("old, new, extra, at, expected", [
+    ('mass="0.444" pivot', 'mass="-1" pivot', "", "<em:absorber",
+     "absorber on 'rotor': mass must be > 0 kg, got -1"),
+    ('count="2"', 'count="2.5"', "", "<em:absorber",
+     "absorber on 'rotor': count must be a whole number 1 .. 64, got 2.5"),
+    ('length="0.015"/>', 'lenght="0.015"/>', "", "<em:absorber",
+     "absorber: unknown attribute 'lenght'; did you mean 'length'?"),
+    ('gear="rotor" count', 'gear="rotr" count', "", "<em:absorber",
+     "absorber on 'rotr': no gear link named 'rotr' (a link with an <em:gear>)"),
+    ('mass="0.444" pivot', 'mass="0.5" pivot', "", '<origin xyz="0.015 0 0"/>',
+     "absorber on 'rotor': pendulum link 'rotor_pendulum1': mass 0.444 kg, the absorber's "
+     "mass is 0.5 kg"),
+    ('pivot_radius="0.06"', 'pivot_radius="0.05"', "", '<joint name="rotor_pendulum1_pivot"',
+     "absorber on 'rotor': pendulum joint 'rotor_pendulum1_pivot': pivot at radius 0.06 m, "
+     "the absorber's pivot_radius is 0.05 m"),
+    ('length="0.015"/>', 'length="0.02"/>', "", '<origin xyz="0.015 0 0"/>',
+     "absorber on 'rotor': pendulum link 'rotor_pendulum1': centre of mass 0.015 m from the "
+     "pivot at 0 deg off the radius; the absorber puts it 0.02 m radially outward"),
+    ('count="2"', 'count="3"', "", "<em:absorber",
+     "absorber on 'rotor': no joint 'rotor_pendulum3_pivot' (count 3 needs "
+     "rotor_pendulum1_pivot .. rotor_pendulum3_pivot)"),
+    ('count="2"', 'count="1"', "", '<joint name="rotor_pendulum2_pivot"',
+     "absorber on 'rotor': joint 'rotor_pendulum2_pivot' follows the absorber's naming, but "
+     "its count is 1"),
+    ('<origin xyz="-0.06 0 0" rpy="0 0 3.141592653589793"/>',
+     '<origin xyz="0 0.06 0" rpy="0 0 1.5707963267948966"/>', "",
+     '<joint name="rotor_pendulum2_pivot"',
+     "absorber on 'rotor': pendulum joint 'rotor_pendulum2_pivot': pivot at 90 deg from the "
+     "first, equal spacing puts it at 180 deg"),
+    ('<axis xyz="0 0 1"/><limit', '<axis xyz="1 0 0"/><limit', "",
+     '<joint name="rotor_pendulum1_pivot"',
+     "absorber on 'rotor': pendulum joint 'rotor_pendulum1_pivot': axis [1.0, 0.0, 0.0] is not "
+     "the gear's axis [0.0, 0.0, 1.0]"),
+    ("", "", '  <em:spring joint="rotor_pendulum1_pivot" stiffness="0" damping="1"/>\n',
+     '<joint name="rotor_pendulum1_pivot"',
+     "absorber on 'rotor': pendulum joint 'rotor_pendulum1_pivot' carries another element; "
+     "the pendulums' damping is the absorber's damping="),
+    ("", "", "  " + ELEMENT + "\n", "__second__",
+     "absorber on 'rotor': a second absorber on this gear"),
+])
+def test_a_bad_absorber_element_or_body_is_one_line_naming_file_and_line(folder, old, new,
+                                                                         extra, at, expected):
+    path, text = bad_file(folder, old, new, extra)
+    line = (text.rindex("<em:absorber") if at == "__second__" else None)
+    line = (text[:line].count("\n") + 1) if line is not None else line_of(text, at)
+    with pytest.raises(ModelError) as info:
+        load_quietly(path)
+    assert str(info.value) == f"{path}:{line}: {expected}"
+
+
+def test_damping_puts_a_damper_on_every_pendulum_joint(folder):
+    path, _ = bad_file(folder, ELEMENT, ELEMENT.replace("/>", ' damping="0.002"/>'))
+    train = load_quietly(path)
+    dampers = {s.joint: (s.stiffness, s.damping) for s in train.springs}
+    assert dampers == {"rotor_pendulum1_pivot": (0.0, 0.002), "rotor_pendulum2_pivot": (0.0, 0.002)}
+    assert train.absorbers[0].damping == 0.002
+
+
+# --- the train spec ------------------------------------------------------------------------
+SPEC = """\
+[train]
+name = "absorbed"
+
+[defaults]
+module = 0.003
+face_width = 0.025
+backlash = 100e-6
+bearing_stiffness = 2e8
+damping_ratio = 0.1
+
+[[gear]]
+name = "crank"
+teeth = 36
+at = [0, 0]
+
+[[gear]]
+name = "cam"
+teeth = 72
+mesh_with = "crank"
+angle = 90
+absorber = { count = 4, mass = 0.1, pivot_radius = 0.06, length = 0.015 }
+
+[drive]
+gear = "crank"
+speed_rpm = 1200
+
+[[load]]
+name = "injector"
+gear = "cam"
+mean = 20
+harmonics = [[2, 30, 0], [3, 20, 0]]
+"""
+
+
+def build(tree, text: str) -> Path:
+    from engine_model.spec import build_urdf
+    spec = tree.root / "urdf" / "absorbed.toml"
+    spec.write_text(text)
+    out = spec.with_suffix(".urdf")
+    out.write_text(build_urdf(spec, out, shown=spec.name))
+    return out
+
+
+def test_spec_absorber_builds_pendulum_bodies_that_pinocchio_places_on_the_gear(tree):
+    """Pinocchio's frames (not our writer's numbers): pivots at R from the cam's centre every
+    90 deg, centres of mass at R + L on the same radii; check names the tuned order and
+    J_eff at the load's orders: infinite at 2, J + 4 m (R + L)^2 n_a^2/(n_a^2 - 9) at 3."""
+    import pinocchio as pin
+    train = load_model(build(tree, SPEC))
+    (absorber,) = train.absorbers
+    assert (absorber.gear, absorber.count, absorber.mass) == ("cam", 4, 0.1)
+    model = pin.buildModelFromXML(train.urdf)
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    centre = data.oMi[model.getJointId("cam_rot")].translation
+    for i in range(1, 5):
+        pivot = data.oMi[model.getJointId(f"cam_pendulum{i}_pivot")]
+        radial = pivot.translation - centre
+        assert np.linalg.norm(radial) == pytest.approx(R, rel=1e-12)
+        assert math.degrees(math.atan2(radial[1], radial[0])) % 360 == pytest.approx(
+            90 * (i - 1), abs=1e-9)
+        com = pivot.act(model.inertias[model.getJointId(f"cam_pendulum{i}_pivot")].lever)
+        assert com - centre == pytest.approx(radial * (R + L) / R, abs=1e-15)
+    text = train.describe()
+    assert "tuned order 2 per revolution of cam" in text
+    assert "load injector: order 2 of cam: exactly tuned" in text
+    j_cam = train.absorbers[0].gear_inertia
+    j_eff = j_cam + 4 * 0.1 * (R + L) ** 2 * 4 / (4 - 9)
+    assert f"order 3 of cam: effective inertia {j_eff:.6g} kg m^2" in text
+
+
+@pytest.mark.parametrize("value, key, expected", [
+    ("{ count = 0, mass = 0.1, pivot_radius = 0.06, length = 0.015 }", "count",
+     "'count' must be a whole number >= 1, got 0"),
+    ("{ count = 4, mass = -0.1, pivot_radius = 0.06, length = 0.015 }", "mass",
+     "'mass' must be > 0 kg, got -0.1"),
+    ("{ count = 4, mass = 0.1, pivot_radius = 0.06, lenght = 0.015 }", "lenght",
+     "unknown key 'lenght'; did you mean 'length'?"),
+    ("{ count = 4, mass = 0.1, pivot_radius = 60, length = 0.015 }", "pivot_radius",
+     "'pivot_radius' 60 m is implausible; was it given in mm?"),
+    ("{ count = 4, mass = 0.1, pivot_radius = 0.09, length = 0.015 }", "length",
+     "the pendulum masses at pivot_radius + length = 105 mm reach the gear's root circle "
+     "(104.25 mm)"),
+    ("{ count = 4, mass = 0.1, pivot_radius = 0.06, length = 0.015, damping = -1 }", "damping",
+     "'damping' must be >= 0 N m s/rad, got -1.0"),
+    ("3", "absorber", None),
+])
+def test_bad_spec_absorber_values_name_file_line_and_key(tree, value, key, expected):
+    from engine_model.spec import SpecError
+    text = SPEC.replace("{ count = 4, mass = 0.1, pivot_radius = 0.06, length = 0.015 }", value)
+    line = line_of(text, "absorber = ")
+    with pytest.raises(SpecError) as info:
+        build(tree, text)
+    if expected is None:
+        assert str(info.value) == (f"absorbed.toml:{line}: gear 'cam': 'absorber' must be a "
+                                   f"table {{ count = N, mass = kg, pivot_radius = m, length "
+                                   f"= m }}")
+    else:
+        assert str(info.value) == f"absorbed.toml:{line}: gear 'cam': absorber: {expected}"
