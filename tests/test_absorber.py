@@ -431,3 +431,33 @@ def test_bad_spec_absorber_values_name_file_line_and_key(tree, value, key, expec
                                    f"= m }}")
     else:
         assert str(info.value) == f"absorbed.toml:{line}: gear 'cam': absorber: {expected}"
+
+
+def test_viewer_draws_each_pendulum_as_a_disc_at_its_mass(folder):
+    """The disc of pendulum i sits where the mass is: pivot R (cos, sin)(theta + psi_i) plus
+    L (cos, sin)(theta + psi_i + phi_i), theta and phi from the run (the swing drawn as it is,
+    not magnified)."""
+    from engine_model.viewer.scene import build_scene
+    absorber = Absorber("rotor", 3, MASS, R, L)
+    path = folder / "drawn.urdf"
+    path.write_text(rotor_urdf(absorber, order=1.0, torque=0.0, phase_deg=0.0, phi0=0.4,
+                               driven=True))
+    train = load_quietly(path)
+    run = simulate(train, t_end=0.02, rtol=1e-9)
+    scene = build_scene(run, train, exaggerate=10.0, slowdown=1.0, fps=240)
+    assert [p.link for p in scene.pendulums] == list(absorber.links)
+    keep = np.r_[True, np.diff(run.t) > 0]
+
+    def at(joint, t):          # the run's samples joined by cubic Hermite pieces
+        return float(CubicHermiteSpline(run.t[keep], run.q(joint)[keep],
+                                        run.v(joint)[keep])(t))
+    for k in (0, scene.nframes // 2, scene.nframes - 1):
+        t = scene.t[k]
+        theta = at("rotor_rot", t)
+        for i, part in enumerate(scene.pendulums):
+            phi = at(part.joint, t)
+            psi = theta + 2 * math.pi * i / 3
+            mass = (R * np.array([math.cos(psi), math.sin(psi)])
+                    + L * np.array([math.cos(psi + phi), math.sin(psi + phi)]))
+            drawn = scene.poses[k, scene.link_index(part.link)] @ part.in_link
+            assert drawn[:2, 3] == pytest.approx(mass, abs=1e-9)

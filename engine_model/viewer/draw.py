@@ -9,6 +9,7 @@ Scene paths (under the visualizer's root, ``/meshcat``):
     train/<link>                 one node per drawn link, posed in the model's world;
         gear, shaft              on a gear link (the node turns with it)
         bearing_<gear>/front|back  on the link the gear's joint hangs from (its carrier)
+        pendulum                 on an absorber's pendulum link: a disc at its mass
     impacts/<mesh>/drive|back    the flash discs of each tooth mesh, at its pitch point
 The root node carries ``scene.root`` (the train centred, its gears' axis towards the camera).
 """
@@ -84,6 +85,10 @@ def draw_scene(vis, scene: Scene) -> None:
                                   g.MeshPhongMaterial(color=BEARING_COLOUR, shininess=20))
             node[side].set_transform(bearing.in_link @ _translation(sign * bearing.offset)
                                      @ _Y_TO_Z)
+    for p in scene.pendulums:
+        train[p.link]["pendulum"].set_object(g.Cylinder(p.thickness, p.radius),
+                                             g.MeshPhongMaterial(color=BEARING_COLOUR))
+        train[p.link]["pendulum"].set_transform(p.in_link @ _Y_TO_Z)
     for mesh in scene.meshes:
         node = vis["impacts"][mesh.name]
         node.set_transform(mesh.placement)

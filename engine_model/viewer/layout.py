@@ -53,6 +53,32 @@ class BearingPart:
 
 
 @dataclass(frozen=True, eq=False)
+class PendulumPart:
+    """A pendulum of a centrifugal absorber, drawn schematically as a small disc at its
+    centre of mass (``in_link``: 4x4 in its own link, axis +z) in front of its gear."""
+    link: str
+    joint: str
+    in_link: np.ndarray
+    radius: float
+    thickness: float
+
+
+def pendulum_parts(train: GearTrain, forms: dict[str, ToothForm]) -> list[PendulumPart]:
+    """One disc per pendulum of every ``<em:absorber>``: radius 0.6 L (at most a third of the
+    pivot spacing), half the gear's face width thick, just in front of the gear's face."""
+    parts = []
+    for a in train.absorbers:
+        spacing = 2 * a.pivot_radius * math.sin(math.pi / max(a.count, 2))
+        radius = min(0.6 * a.length, spacing / 3)
+        thickness = 0.5 * forms[a.gear].face_width
+        place = np.eye(4)
+        place[:3, 3] = (a.length, 0.0, 0.5 * forms[a.gear].face_width + 0.5 * thickness + 1e-4)
+        parts += [PendulumPart(link, joint, place, radius, thickness)
+                  for link, joint in zip(a.links, a.joints)]
+    return parts
+
+
+@dataclass(frozen=True, eq=False)
 class MeshPart:
     """A tooth mesh: where its flash is drawn (model world, disc axis +z) and how big."""
     name: str

@@ -21,8 +21,8 @@ from ..loader import load_model
 from ..model import GearTrain
 from ..run import Run
 from .flashes import impact_flashes
-from .layout import (BearingPart, GearPart, MeshPart, camera_view, drawn_parts, gear_forms,
-                     start_layout)
+from .layout import (BearingPart, GearPart, MeshPart, PendulumPart, camera_view, drawn_parts,
+                     gear_forms, pendulum_parts, start_layout)
 from .motion import (DEFAULT_FPS, frame_times, hermite, linear_interpolation, nominal_speeds,
                      parse_window, shown_coordinates)
 
@@ -50,6 +50,7 @@ class Scene:
     impacts: int                      # impacts inside the window
     strength: str = "impulse"         # what impulse_ref measures: "impulse" or "momentum"
     notes: tuple[str, ...] = field(default=())
+    pendulums: tuple[PendulumPart, ...] = ()   # absorber pendulums, links after ``links``
 
     @property
     def nframes(self) -> int:
@@ -130,7 +131,11 @@ def build_scene(run: Run, model: GearTrain | str | None = None, *,
         weights[column[g.link]] += g.base_radius ** 2
     rotational = np.array([u == "rad" for u in run.joint_units])
     shown = shown_coordinates(q, q_start, omega, rotational, weights, exaggerate)
-    poses = np.stack([kin.placements(row, lay.links) for row in shown])
+    pendulums = pendulum_parts(train, forms)
+    for p in pendulums:                         # swings are shown as they are, not magnified
+        shown[:, index[p.joint]] = q[:, index[p.joint]]
+    links = lay.links + tuple(p.link for p in pendulums)
+    poses = np.stack([kin.placements(row, links) for row in shown])
     speeds = np.column_stack([
         linear_interpolation(t_run, run.velocities[:, column[l]], t_frames) * 60 / (2 * math.pi)
         for l in lay.gear_links])
@@ -138,9 +143,9 @@ def build_scene(run: Run, model: GearTrain | str | None = None, *,
     if source == "momentum":
         notes.append("impact strength: entry momentum m_eff |d'| (engine_model.rattle's "
                      "impulse was not available)")
-    return Scene(name=train.name, links=lay.links, gears=tuple(gears),
+    return Scene(name=train.name, links=links, gears=tuple(gears),
                  bearings=tuple(bearings), meshes=tuple(meshes), root=root,
                  camera_position=camera, fps=int(fps), slowdown=slowdown,
                  exaggerate=float(exaggerate), window=(t0, t1), t=t_frames, poses=poses,
                  flash=flash, speeds_rpm=speeds, impulse_ref=reference, impacts=impacts,
-                 strength=source, notes=tuple(notes))
+                 strength=source, notes=tuple(notes), pendulums=tuple(pendulums))
