@@ -33,7 +33,6 @@ ATTRIBUTES = ("gear", "count", "mass", "pivot_radius", "length", "inertia", "dam
 NUMBERS = (("count", "", None, 1.0, False), ("mass", "kg", None, 0.0, True),
            ("pivot_radius", "m", None, 0.0, True), ("length", "m", None, 0.0, True),
            ("inertia", "kg m^2", 0.0, 0.0, False), ("damping", "N m s/rad", 0.0, 0.0, False))
-SWING_LIMIT = 1.5          # rad, written as the revolute joints' limits (not enforced)
 MAX_COUNT = 64
 GEOMETRY_RTOL = 1e-6       # pivots and centres of mass, relative to R and L
 MASS_RTOL = 1e-9
@@ -121,38 +120,6 @@ class Absorber:
                          f"inertia {value:.6g} kg m^2 (a free gear's order response x "
                          f"J/J_eff = {self.gear_inertia / value:.4g})")
         return lines
-
-    def urdf_bodies(self, indent: str = "  ") -> list[str]:
-        """The pendulum links and joints as URDF lines, for a gear link turning about its
-        own +z axis; numbers written with repr (they read back to the same doubles)."""
-        m, R, L, inertia = self.mass, self.pivot_radius, self.length, self.inertia
-        out = []
-        for i in range(1, self.count + 1):
-            angle = 2 * math.pi * (i - 1) / self.count
-            c, s = (0.0 if abs(v) < 1e-15 else v for v in (math.cos(angle), math.sin(angle)))
-            side = inertia if inertia else 0.0
-            out += [f'{indent}<link name="{pendulum_link(self.gear, i)}"><inertial>'
-                    f'<origin xyz="{_num(L)} 0 0"/><mass value="{_num(m)}"/>'
-                    f'<inertia ixx="{_num(side)}" iyy="{_num(side)}" izz="{_num(inertia)}" '
-                    f'ixy="0" ixz="0" iyz="0"/></inertial></link>',
-                    f'{indent}<joint name="{pivot_joint(self.gear, i)}" type="revolute">'
-                    f'<parent link="{self.gear}"/><child link="{pendulum_link(self.gear, i)}"/>'
-                    f'<origin xyz="{_num(R * c)} {_num(R * s)} 0" rpy="0 0 {_num(angle)}"/>'
-                    f'<axis xyz="0 0 1"/><limit lower="{-SWING_LIMIT}" upper="{SWING_LIMIT}" '
-                    f'effort="1e9" velocity="1e4"/></joint>']
-        return out
-
-    def element(self) -> str:
-        extra = "".join(f' {k}="{_num(getattr(self, k))}"' for k in ("inertia", "damping")
-                        if getattr(self, k))
-        return (f'<em:absorber gear="{self.gear}" count="{self.count}" mass="{_num(self.mass)}" '
-                f'pivot_radius="{_num(self.pivot_radius)}" length="{_num(self.length)}"'
-                f'{extra}/>')
-
-
-def _num(x: float) -> str:
-    value = float(x)
-    return "0" if value == 0 else repr(value)
 
 
 def load_orders(train, gear: str) -> list[tuple[str, float]]:

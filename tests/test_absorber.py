@@ -49,6 +49,7 @@ from engine_model.errors import ModelError
 from engine_model.loader import load_model
 from engine_model.orders import order_spectrum
 from engine_model.simulate import simulate
+from engine_model.spec.writer import absorber_bodies, absorber_element
 
 J, MASS, R, L, COUNT, W = 0.02, 0.444, 0.06, 0.015, 2, 100.0   # kg m^2, kg, m, m, -, rad/s
 N_A = math.sqrt(R / L)                    # 2: the tuned order
@@ -64,7 +65,8 @@ def rotor_urdf(absorber: Absorber | None, *, order: float, torque: float, phase_
                theta0: float = 0.0, omega0: float = W, phi0: float = 0.0,
                driven: bool = False) -> str:
     """A rotor on a continuous joint, loaded by torque cos(order theta - phase), or held at W."""
-    bodies = absorber.urdf_bodies() + ["  " + absorber.element()] if absorber else []
+    bodies = ["  " + line for line in absorber_bodies(absorber) + [absorber_element(absorber)]
+              ] if absorber else []
     swing = [f'  <em:initial joint="{j}" position="{phi0!r}"/>'
              for j in (absorber.joints if absorber else ())]
     excitation = (f'  <em:drive joint="rotor_rot" speed="{W!r}"/>' if driven else

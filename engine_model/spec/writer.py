@@ -13,10 +13,12 @@ import os
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from ..absorber import Absorber, pendulum_link, pivot_joint
 from .train import GearSpec, LoadSpec, TrainSpec
 
 NS = "urn:engine-model:gear-train:1"
 LIMIT = '<limit lower="-0.01" upper="0.01" effort="1e9" velocity="1e3"/>'
+SWING_LIMIT = 1.5      # rad, written as a pendulum joint's limits (the run does not enforce them)
 
 
 def num(x: float) -> str:
@@ -105,7 +107,35 @@ def _absorber(g: GearSpec) -> list[str]:
                     f"pivots on R = {a.pivot_radius * 1e3:g} mm, length L = "
                     f"{a.length * 1e3:g} mm: tuned order sqrt(m R L / (m L^2 + I)) = "
                     f"{a.tuned_order:.6g}; the bodies below, described by <em:absorber>"),
-            *a.urdf_bodies(indent=""), a.element()]
+            *absorber_bodies(a), absorber_element(a)]
+
+
+def absorber_bodies(a: Absorber) -> list[str]:
+    """The pendulum links and revolute joints of an absorber on a gear link turning about
+    its own +z axis (names: engine_model/absorber.py): pivot i at R (cos, sin)(2 pi (i-1)/n),
+    its joint frame turned to point radially, the mass L out along that frame's x."""
+    out = []
+    for i in range(1, a.count + 1):
+        angle = 2 * math.pi * (i - 1) / a.count
+        c, s = (0.0 if abs(v) < 1e-15 else v for v in (math.cos(angle), math.sin(angle)))
+        link = pendulum_link(a.gear, i)
+        out += [f'<link name="{link}"><inertial><origin xyz="{num(a.length)} 0 0"/>'
+                f'<mass value="{num(a.mass)}"/><inertia ixx="{num(a.inertia)}" '
+                f'iyy="{num(a.inertia)}" izz="{num(a.inertia)}" ixy="0" ixz="0" iyz="0"/>'
+                f'</inertial></link>',
+                f'<joint name="{pivot_joint(a.gear, i)}" type="revolute"><parent '
+                f'link="{a.gear}"/><child link="{link}"/><origin xyz="{num(a.pivot_radius * c)} '
+                f'{num(a.pivot_radius * s)} 0" rpy="0 0 {num(angle)}"/><axis xyz="0 0 1"/>'
+                f'<limit lower="{-SWING_LIMIT}" upper="{SWING_LIMIT}" effort="1e9" '
+                f'velocity="1e4"/></joint>']
+    return out
+
+
+def absorber_element(a: Absorber) -> str:
+    extra = "".join(f' {k}="{num(getattr(a, k))}"' for k in ("inertia", "damping")
+                    if getattr(a, k))
+    return (f'<em:absorber gear="{a.gear}" count="{a.count}" mass="{num(a.mass)}" '
+            f'pivot_radius="{num(a.pivot_radius)}" length="{num(a.length)}"{extra}/>')
 
 
 def _gear_bodies(g: GearSpec, by_name: dict[str, GearSpec]) -> list[str]:
