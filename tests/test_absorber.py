@@ -463,3 +463,20 @@ def test_viewer_draws_each_pendulum_as_a_disc_at_its_mass(folder):
                     + L * np.array([math.cos(psi + phi), math.sin(psi + phi)]))
             drawn = scene.poses[k, scene.link_index(part.link)] @ part.in_link
             assert drawn[:2, 3] == pytest.approx(mass, abs=1e-9)
+
+
+def test_check_prints_the_absorber_and_refuses_a_bad_one_in_one_line(folder):
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    path, _ = bad_file(folder, "", "")
+    good = CliRunner().invoke(main, ["check", str(path)])
+    assert good.exit_code == 0
+    assert "absorber on rotor: 2 pendulums of 0.444 kg, pivot radius 60 mm" in good.stdout
+    assert "tuned order 2 per revolution of rotor" in good.stdout
+    path, text = bad_file(folder, 'mass="0.444" pivot', 'mass="0.5" pivot')
+    bad = CliRunner().invoke(main, ["check", str(path)])
+    assert bad.exit_code != 0 and bad.stdout == ""
+    line = line_of(text, '<origin xyz="0.015 0 0"/>')
+    assert bad.stderr.strip().splitlines() == [
+        f"engine-model: error: {path}:{line}: absorber on "
+        f"'rotor': pendulum link 'rotor_pendulum1': mass 0.444 kg, the absorber's mass is 0.5 kg"]
