@@ -1,5 +1,6 @@
 """Centrifugal pendulum vibration absorber: the ``<em:absorber>`` description, its linear
-theory, the URDF bodies it stands for, and the check that a file's bodies match it.
+theory, the names of the URDF bodies it stands for (written by spec/writer.py), and the
+check that a file's bodies match it.
 
 The absorber is made of real bodies on real joints, so that Pinocchio supplies their full
 non-linear dynamics (centrifugal stiffening, amplitude detuning, coupling to the gear); the
