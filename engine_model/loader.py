@@ -7,18 +7,22 @@ ModelError that names the file, the line and the element.
 from __future__ import annotations
 
 import difflib
-import os
 import hashlib
 import math
+import os
 import warnings
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .attributes import (ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_direction,
+                         check_law, check_number, one_damping, unknown_attribute)
 from .errors import ModelError, ModelWarning
-from .model import (CONTACT_LAWS, Bearing, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
-                    Load, Mesh, Spring)
+from .kinematics import resolve_meshes, train_geometry
+from .model import (Bearing, BodyTree, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
+                    Link, Load, Mesh, Spring)
 from .paths import resolve_reference
 from .tables import PeriodicTable, read_periodic_table
 from .xmlsafe import XmlDocument, parse_xml
@@ -29,22 +33,6 @@ TOP_LEVEL = ("mesh", "load", "drive", "initial", "gravity", "contact", "spring")
 IN_LINK = ("gear",)
 IN_JOINT = ("bearing",)
 IN_LOAD = ("harmonic",)
-ATTRIBUTES = {
-    "gear": ("teeth", "base_radius", "module", "pressure_angle", "face_width", "profile_shift",
-             "helix_angle"),
-    "bearing": ("stiffness", "damping"),
-    "mesh": ("name", "gear_a", "gear_b", "stiffness", "damping", "damping_ratio", "backlash",
-             "line_of_action", "line_of_action_back", "law", "stiffness_variation"),
-    "contact": ("name", "joints", "coefficients", "stiffness", "damping", "backlash",
-                "clearance", "sides", "offset", "law", "cam_joint", "cam_file", "cam_phase",
-                "cam_scale"),
-    "spring": ("joint", "stiffness", "damping", "preload"),
-    "load": ("name", "joint", "torque", "file", "phase", "scale", "mean", "angle_joint"),
-    "harmonic": ("order", "frequency", "amplitude", "phase"),
-    "drive": ("joint", "speed", "speed_rpm", "file", "scale"),
-    "initial": ("joint", "velocity", "position"),
-    "gravity": ("xyz",),
-}
 SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic")
 LOAD_COLUMNS = ("angle_deg", "torque_Nm")
 CAM_COLUMNS = ("angle_deg", "lift_m")
@@ -60,30 +48,54 @@ def load_model(path: str | Path, allow_outside: bool = False,
     return model.with_speed(speed_rpm) if speed_rpm is not None else model
 
 
-def speed_table(model: GearTrain, template: str, rpm: float, kind: str):
-    """Read the table ``template`` (a path with {rpm}) for ``rpm``; (table, sha256)."""
-    from .model import _rpm_text
-    path = Path(model.path)
-    reference = template.replace("{rpm}", _rpm_text(rpm))
-    real = resolve_reference(reference, path, None, f"{kind} table", model.allow_outside)
-    if not real.is_file():
-        folder = real.parent
-        pattern = Path(template).name.replace("{rpm}", "*")
-        found = sorted(folder.glob(pattern)) if folder.is_dir() else []
-        speeds = []
-        head, _, tail = Path(template).name.partition("{rpm}")
-        for f in found:
-            middle = f.name[len(head):len(f.name) - len(tail)] if tail else f.name[len(head):]
-            if middle.isdigit():
-                speeds.append(int(middle))
-        have = (f" (tables exist for {', '.join(str(x) for x in sorted(speeds))} rpm)"
-                if speeds else "")
-        raise ModelError(f"no {kind} table for {_rpm_text(rpm)} rpm: '{reference}' not found"
-                         f"{have}", model.path)
-    columns = DRIVE_COLUMNS if kind == "drive" else LOAD_COLUMNS
-    shown = os.path.normpath(path.parent / reference)
-    table = read_periodic_table(real, columns, shown)
-    return table, hashlib.sha256(real.read_bytes()).hexdigest()
+def rpm_text(rpm: float) -> str:
+    """How a speed appears in a table file name: whole rpm."""
+    return str(int(round(rpm)))
+
+
+@dataclass(frozen=True)
+class SpeedTables:
+    """Reads a model's ``{rpm}`` tables for another speed; the reader stores one in each
+    description it makes (``GearTrain.speed_tables``), so ``with_speed`` needs no reader."""
+    model_path: str
+    allow_outside: bool
+
+    def __call__(self, template: str, rpm: float, kind: str) -> tuple[str, PeriodicTable, str]:
+        """(the path as the file gives it, the table, its sha256) for ``rpm``."""
+        path = Path(self.model_path)
+        reference = template.replace("{rpm}", rpm_text(rpm))
+        real = resolve_reference(reference, path, None, f"{kind} table", self.allow_outside)
+        if not real.is_file():
+            folder = real.parent
+            head, _, tail = Path(template).name.partition("{rpm}")
+            found = sorted(folder.glob(head + "*" + tail)) if folder.is_dir() else []
+            speeds = sorted(int(m) for f in found
+                            if (m := f.name[len(head):len(f.name) - len(tail)]).isdigit())
+            have = (f" (tables exist for {', '.join(str(x) for x in speeds)} rpm)"
+                    if speeds else "")
+            raise ModelError(f"no {kind} table for {rpm_text(rpm)} rpm: '{reference}' not "
+                             f"found{have}", self.model_path)
+        columns = DRIVE_COLUMNS if kind == "drive" else LOAD_COLUMNS
+        table = read_periodic_table(real, columns, os.path.normpath(path.parent / reference))
+        return reference, table, hashlib.sha256(real.read_bytes()).hexdigest()
+
+
+def with_nominal_initial(train: GearTrain, geometry) -> GearTrain:
+    """``train`` with the joints whose speed the drives fix (through the meshes) and that
+    the file gives no initial velocity starting at that nominal speed, not at rest."""
+    fixed = geometry.speeds_fixed_by_drives()
+    given = {name for name, _ in train.initial_velocity}
+    missing = [i for i, j in enumerate(train.joints) if fixed[i] and j.name not in given]
+    if not missing:
+        return train
+    index = {n: i for i, n in enumerate(train.joint_names)}
+    v0 = np.zeros(len(train.joints))
+    for name, value in train.initial_velocity:
+        v0[index[name]] = value
+    omega = geometry.nominal_speeds(v0)
+    names = tuple(train.joints[i].name for i in missing)
+    return train.replace(initial_velocity=train.initial_velocity + tuple(
+        (train.joints[i].name, float(omega[i])) for i in missing), nominal_initial=names)
 
 
 def _local(tag: str) -> tuple[str | None, str]:
@@ -120,9 +132,7 @@ class _Reader:
             what = self.label(kind, element)
         for key in element.attrib:
             if key not in ATTRIBUTES[kind]:
-                near = difflib.get_close_matches(key, ATTRIBUTES[kind], n=1)
-                hint = f"; did you mean '{near[0]}'?" if near else ""
-                raise self.fail(f"{what}: unknown attribute '{key}'{hint}", element)
+                raise self.fail(unknown_attribute(what, key, ATTRIBUTES[kind]).detail, element)
 
     def text(self, element: ET.Element, key: str, what: str, default: str | None = None) -> str:
         value = element.attrib.get(key)
@@ -133,27 +143,21 @@ class _Reader:
         return value.strip()
 
     def number(self, element: ET.Element, key: str, what: str, unit: str,
-               default: float | None = None, minimum: float | None = None,
-               strictly: bool = False) -> float:
+               minimum: float | None = None, strictly: bool = False,
+               default: float | None = None) -> float:
         raw = element.attrib.get(key)
         if raw is None:
             if default is not None:
                 return default
             raise self.fail(f"{what}: missing attribute '{key}'", element)
         try:
-            value = float(raw)
-        except ValueError:
-            raise self.fail(f"{what}: {key} must be a number, got '{raw}'", element) from None
-        if not math.isfinite(value):
-            raise self.fail(f"{what}: {key} must be finite, got '{raw}'", element)
-        if minimum is not None and (value < minimum or (strictly and value == minimum)):
-            op = ">" if strictly else ">="
-            raise self.fail(f"{what}: {key} must be {op} {minimum:g} {unit}, got {value:g}",
-                            element)
-        return value
+            return check_number(what, key, raw, unit, minimum, strictly, raw=raw)
+        except ModelError as exc:
+            raise self.fail(exc.detail, element) from None
 
-    def vector(self, element: ET.Element, key: str, what: str) -> tuple[float, float, float]:
-        raw = self.text(element, key, what)
+    def vector(self, element: ET.Element, key: str, what: str,
+               default: str | None = None) -> tuple[float, float, float]:
+        raw = self.text(element, key, what, default)
         try:
             parts = tuple(float(p) for p in raw.split())
         except ValueError:
@@ -169,8 +173,7 @@ class _Reader:
             if self.rpm is None:
                 raise self.fail(f"{what}: a table path with {{rpm}} needs an <em:drive>",
                                 element)
-            from .model import _rpm_text
-            reference = reference.replace("{rpm}", _rpm_text(self.rpm))
+            reference = reference.replace("{rpm}", rpm_text(self.rpm))
         line = self.doc.line(element)
         real = resolve_reference(reference, self.path, line, what, self.allow_outside)
         shown = os.path.normpath(self.path.parent / reference) if not Path(reference).is_absolute() else reference
@@ -240,14 +243,9 @@ class _Reader:
             drives=tuple(drives), initial_velocity=tuple(velocity),
             initial_position=tuple(position), gravity=gravity,
             referenced_files=tuple(self.files), allow_outside=self.allow_outside,
-            fixed_joints=tuple(self.fixed))
-        from .system import check_with_pinocchio, resolve_meshes
-        try:
-            train = resolve_meshes(train, self.fail_for_line)
-        except RuntimeError as exc:
-            raise self.fail(f"Pinocchio could not build the model: {exc}") from None
-        check_with_pinocchio(train, self.fail_for_line)
-        return train
+            bodies=self.bodies, speed_tables=SpeedTables(self.shown, self.allow_outside))
+        train = resolve_meshes(train, self.fail_for_line)
+        return with_nominal_initial(train, train_geometry(train, self.fail_for_line))
 
     def fail_for_line(self, message: str, line: int | None) -> ModelError:
         return ModelError(message, self.shown, line)
@@ -267,7 +265,11 @@ class _Reader:
 
     # --- URDF --------------------------------------------------------------------------
     def read_urdf(self, root: ET.Element):
+        """Links and joints, checked as urdfdom checks them (names, one parent per link,
+        one root), except that a prismatic or revolute joint needs no <limit>: limits mean
+        nothing to a bearing or a gear."""
         links: dict[str, tuple[ET.Element, float | None, np.ndarray | None]] = {}
+        self.links: list[Link] = []
         for element in root.findall("link"):
             name = element.attrib.get("name")
             if not name:
@@ -275,23 +277,31 @@ class _Reader:
             if name in links:
                 raise self.fail(f"duplicate link name '{name}'", element)
             mass, inertia = None, None
+            what = f"link '{name}'"
             inertial = element.find("inertial")
+            link = Link(name, line=self.doc.line(element))
             if inertial is not None:
                 mass_el = inertial.find("mass")
                 if mass_el is None:
-                    raise self.fail(f"link '{name}': <inertial> without <mass>", inertial)
-                mass = self.number(mass_el, "value", f"link '{name}'", "kg", minimum=0.0,
-                                   strictly=True)
+                    raise self.fail(f"{what}: <inertial> without <mass>", inertial)
+                mass = self.number(mass_el, "value", what, "kg", minimum=0.0, strictly=True)
                 inertia_el = inertial.find("inertia")
                 if inertia_el is None:
-                    raise self.fail(f"link '{name}': <inertial> without <inertia>", inertial)
-                diag = [self.number(inertia_el, k, f"link '{name}'", "kg m^2", minimum=0.0)
+                    raise self.fail(f"{what}: <inertial> without <inertia>", inertial)
+                diag = [self.number(inertia_el, k, what, "kg m^2", minimum=0.0)
                         for k in ("ixx", "iyy", "izz")]
+                off = [self.number(inertia_el, k, what, "kg m^2", default=0.0)
+                       for k in ("ixy", "ixz", "iyz")]
                 inertia = np.array(diag)
+                xyz, rpy = self.origin(inertial, what)
+                link = Link(name, mass, xyz, rpy, (diag[0], off[0], off[1], diag[1], off[2],
+                                                   diag[2]), self.doc.line(element))
             links[name] = (element, mass, inertia)
+            self.links.append(link)
         joints: list[Joint] = []
-        self.fixed: list[tuple[str, str, str]] = []
+        every: list[Joint] = []
         seen: set[str] = set()
+        parent_of: dict[str, str] = {}
         for element in root.findall("joint"):
             name = element.attrib.get("name")
             if not name:
@@ -307,18 +317,64 @@ class _Reader:
                 link = end.attrib.get("link")
                 if link not in links:
                     raise self.fail(f"joint '{name}': no link named '{link}'", end)
-            if kind == "fixed":
-                self.fixed.append((name, parent.attrib["link"], child.attrib["link"]))
-                continue
-            if kind not in SUPPORTED_JOINTS:
+            if kind not in SUPPORTED_JOINTS and kind != "fixed":
                 raise self.fail(f"joint '{name}': type '{kind}' is not supported "
                                 f"(use {', '.join(SUPPORTED_JOINTS)} or fixed)", element)
-            joints.append(Joint(name, kind, parent.attrib["link"], child.attrib["link"],
-                                self.doc.line(element)))
+            child_link = child.attrib["link"]
+            if child_link in parent_of:
+                raise self.fail(f"joint '{name}': link '{child_link}' already has a parent "
+                                f"joint ('{parent_of[child_link]}'); a link has one parent",
+                                element)
+            parent_of[child_link] = name
+            what = f"joint '{name}'"
+            xyz, rpy = self.origin(element, what)
+            axis = (1.0, 0.0, 0.0)
+            axis_el = element.find("axis")
+            if axis_el is not None and kind != "fixed":
+                axis = self.direction(axis_el, "xyz", what)
+            joint = Joint(name, kind, parent.attrib["link"], child_link, self.doc.line(element),
+                          xyz, rpy, axis)
+            every.append(joint)
+            if kind != "fixed":
+                joints.append(joint)
         if not joints:
             raise self.fail("the model has no moving joints", root)
+        roots = [name for name in links if name not in parent_of]
+        if len(roots) != 1:
+            raise self.fail("the links form no tree: every link but one (the root) needs a "
+                            "parent joint, and no chain of joints may close on itself"
+                            if not roots else f"more than one root link: "
+                            f"{', '.join(repr(r) for r in roots[:4])}: every link but the root "
+                            f"needs a parent joint", root)
+        self.bodies = BodyTree(roots[0], tuple(self.links), tuple(every))
+        self.check_tree()
         self.joint_elements = {e.attrib.get("name"): e for e in root.findall("joint")}
         return links, joints
+
+    def check_tree(self) -> None:
+        """Every link reachable from the root (a closed chain is not)."""
+        children: dict[str, list[str]] = {}
+        for joint in self.bodies.joints:
+            children.setdefault(joint.parent, []).append(joint.child)
+        reached, stack = {self.bodies.root}, [self.bodies.root]
+        while stack:
+            for child in children.get(stack.pop(), ()):
+                if child not in reached:
+                    reached.add(child)
+                    stack.append(child)
+        lost = [link for link in self.bodies.links if link.name not in reached]
+        if lost:
+            raise ModelError(f"link '{lost[0].name}' is on a closed chain of joints, not on "
+                             f"the tree from the root '{self.bodies.root}'", self.shown,
+                             lost[0].line)
+
+    def origin(self, element: ET.Element, what: str):
+        """The (xyz, rpy) of an element's <origin> (zeros without one)."""
+        origin = element.find("origin")
+        if origin is None:
+            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        return tuple(self.vector(origin, key, f"{what}: origin", default="0 0 0")
+                     for key in ("xyz", "rpy"))
 
     def read_gears(self, links) -> list[Gear]:
         gears = []
@@ -413,22 +469,16 @@ class _Reader:
                 ends.append(link)
             if ends[0] == ends[1]:
                 raise self.fail(f"{what}: a gear cannot mesh with itself", element)
-            backlash = self.number(element, "backlash", what, "m", minimum=0.0)
-            if backlash >= 5e-3:
-                guess = backlash * 1e-6 if backlash >= 1.0 else backlash * 1e-3
-                unit = "um" if backlash >= 1.0 else "mm"
-                self.warn(f"{what}: backlash {backlash:g} m is implausible for a gear mesh; "
-                          f"was it given in {unit}? ({backlash:g} {unit} = {guess:g} m)", element)
+            backlash = self.number(element, "backlash", what, *MESH_NUMBERS["backlash"])
+            if message := backlash_warning(what, backlash):
+                self.warn(message, element)
             drive = self.direction(element, "line_of_action", what, allow_auto=True)
             back = (self.direction(element, "line_of_action_back", what)
                     if "line_of_action_back" in element.attrib else None)
             if drive is None and back is not None:
                 raise self.fail(f"{what}: line_of_action_back needs an explicit line_of_action",
                                 element)
-            law = self.text(element, "law", what, default="thesis")
-            if law not in CONTACT_LAWS:
-                raise self.fail(f"{what}: law must be one of {', '.join(CONTACT_LAWS)}, got "
-                                f"'{law}'", element)
+            law = self.law(element, what)
             source = "given"
             if element.attrib.get("stiffness", "").strip() == "iso6336":
                 source, stiffness = "iso6336", 0.0
@@ -438,11 +488,12 @@ class _Reader:
                         raise self.fail(f"{what}: stiffness=\"iso6336\" needs module, "
                                         f"pressure_angle and face_width on gear '{link}'", element)
             else:
-                stiffness = self.number(element, "stiffness", what, "N/m", minimum=0.0,
-                                        strictly=True)
-            if "damping" in element.attrib and "damping_ratio" in element.attrib:
-                raise self.fail(f"{what}: give damping or damping_ratio, not both", element)
-            ratio = (self.number(element, "damping_ratio", what, "", minimum=0.0)
+                stiffness = self.number(element, "stiffness", what, *MESH_NUMBERS["stiffness"])
+            try:
+                one_damping(what, element.attrib)
+            except ModelError as exc:
+                raise self.fail(exc.detail, element) from None
+            ratio = (self.number(element, "damping_ratio", what, *MESH_NUMBERS["damping_ratio"])
                      if "damping_ratio" in element.attrib else None)
             variation, variation_source = None, "none"
             spec = element.attrib.get("stiffness_variation")
@@ -461,19 +512,25 @@ class _Reader:
                     variation_source = spec.strip()
             meshes.append(Mesh(
                 name, ends[0], ends[1], stiffness,
-                self.number(element, "damping", what, "N s/m", default=0.0, minimum=0.0),
+                self.number(element, "damping", what, *MESH_NUMBERS["damping"], default=0.0),
                 backlash, drive, law, self.doc.line(element), back, ratio, source, variation,
                 variation_source))
         return meshes
 
+    def law(self, element, what) -> str:
+        try:
+            return check_law(what, self.text(element, "law", what, default="thesis"))
+        except ModelError as exc:
+            raise self.fail(exc.detail, element) from None
+
     def direction(self, element, key, what, allow_auto=False):
-        if allow_auto and element.attrib.get(key, "").strip() == "auto":
+        raw = self.text(element, key, what)
+        if allow_auto and raw == "auto":
             return None
-        vector = np.array(self.vector(element, key, what))
-        norm = float(np.linalg.norm(vector))
-        if norm == 0.0:
-            raise self.fail(f"{what}: {key} must not be the zero vector", element)
-        return tuple(float(x) for x in vector / norm)
+        try:
+            return check_direction(what, key, raw.split(), raw=raw)
+        except ModelError as exc:
+            raise self.fail(exc.detail, element) from None
 
     def read_contacts(self, elements, joints: dict[str, Joint], taken: set[str]):
         contacts = []
@@ -517,10 +574,7 @@ class _Reader:
                 cam = Cam(joint, self.table(element, what, CAM_COLUMNS, key="cam_file"),
                           self.number(element, "cam_phase", what, "deg", default=0.0),
                           self.number(element, "cam_scale", what, "", default=1.0))
-            law = self.text(element, "law", what, default="thesis")
-            if law not in CONTACT_LAWS:
-                raise self.fail(f"{what}: law must be one of {', '.join(CONTACT_LAWS)}, got "
-                                f"'{law}'", element)
+            law = self.law(element, what)
             contacts.append(Contact(
                 name, tuple(names), coefficients,
                 self.number(element, "stiffness", what, "N/m", minimum=0.0, strictly=True),

@@ -14,30 +14,57 @@ point on g's base circle. d > b (half the total backlash) is contact on the driv
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
 
+from .attributes import (ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_direction,
+                         check_law, check_number, one_damping, unknown_attribute)
+from .errors import EngineModelError, ModelError, ModelWarning, NameLookupError
 from .tables import PeriodicTable
 
-JointType = Literal["revolute", "continuous", "prismatic"]
-
-
-def _rpm_text(rpm: float) -> str:
-    """How a speed appears in a table file name: whole rpm."""
-    return str(int(round(rpm)))
+JointType = Literal["revolute", "continuous", "prismatic", "fixed"]
+Vector3 = tuple[float, float, float]
 ContactLaw = Literal["thesis", "elastobacklash"]
-CONTACT_LAWS: tuple[str, ...] = ("thesis", "elastobacklash")
+MESH_CHANGES = ("stiffness", "damping", "damping_ratio", "backlash", "law", "line_of_action",
+                "line_of_action_back")   # what with_mesh may change
+
+
+def damping_from_ratio(ratio: float, stiffness: float, effective_mass: float) -> float:
+    """c = 2 zeta sqrt(k m_eff) (N s/m)."""
+    return float(2 * ratio * np.sqrt(stiffness * effective_mass))
+
+
+def _table_text(table: PeriodicTable | None) -> str:
+    return "none" if table is None else f"'{table.path}' ({len(table.values)} points)"
+
+
+@dataclass(frozen=True)
+class Link:
+    """A URDF link's inertial: mass (kg; 0 without <inertial>), centre of mass and the
+    orientation (rpy, rad) of the inertia's frame in the link frame, and the inertia tensor
+    about the centre of mass (kg m^2) as (ixx, ixy, ixz, iyy, iyz, izz)."""
+    name: str
+    mass: float = 0.0
+    center_of_mass: Vector3 = (0.0, 0.0, 0.0)
+    inertia_rpy: Vector3 = (0.0, 0.0, 0.0)
+    inertia: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    line: int | None = None
 
 
 @dataclass(frozen=True)
 class Joint:
+    """A URDF joint: its origin in the parent link's frame (xyz m, rpy rad) and its axis."""
     name: str
     type: JointType
     parent: str
     child: str
     line: int | None = None
+    origin_xyz: Vector3 = (0.0, 0.0, 0.0)
+    origin_rpy: Vector3 = (0.0, 0.0, 0.0)
+    axis: Vector3 = (1.0, 0.0, 0.0)
 
     @property
     def is_rotational(self) -> bool:
@@ -110,6 +137,11 @@ class Contact:
     def half_backlash(self) -> float:
         return 0.5 * self.backlash
 
+    def __repr__(self) -> str:
+        cam = f", cam on {self.cam.joint} {_table_text(self.cam.table)}" if self.cam else ""
+        return (f"Contact('{self.name}', {len(self.joints)} joints, k = {self.stiffness:.6g}, "
+                f"c = {self.damping:.6g}, {'two' if self.two_sided else 'one'}-sided{cam})")
+
 
 @dataclass(frozen=True)
 class Bearing:
@@ -139,10 +171,24 @@ class Mesh:
     stiffness_variation: PeriodicTable | None = None   # factor vs gear a's angle, one tooth
     variation_source: str = "none"          # "contact_ratio" or the table's path
     notes: tuple[str, ...] = ()             # what was derived at load time
+    effective_mass: float | None = None     # kg, along the line of action (damping ratio)
 
     @property
     def half_backlash(self) -> float:
         return 0.5 * self.backlash
+
+    @property
+    def damping_rule(self) -> str:
+        """What a new stiffness does to the damping (``check`` prints it)."""
+        if self.damping_ratio is not None:
+            return (f"damping ratio {self.damping_ratio:g} kept when the stiffness or the "
+                    f"inertias change")
+        return "damping given: kept when the stiffness changes"
+
+    def __repr__(self) -> str:
+        return (f"Mesh('{self.name}', {self.gear_a} - {self.gear_b}, k = {self.stiffness:.6g} "
+                f"N/m, c = {self.damping:.6g} N s/m, backlash {self.backlash:.6g} m, "
+                f"{self.law})")
 
 
 @dataclass(frozen=True)
@@ -177,6 +223,13 @@ class Load:
     def angle_source(self) -> str:
         return self.angle_joint or self.joint
 
+    def __repr__(self) -> str:
+        what = {"constant": f"{self.torque:.6g} N m",
+                "table": f"table {_table_text(self.table)}",
+                "harmonic": f"mean {self.torque:.6g} N m + {len(self.harmonics)} harmonics"}
+        return (f"Load('{self.name}' on {self.joint}, {what[self.kind]}, scale {self.scale:g}, "
+                f"phase {self.phase_deg:g} deg)")
+
     def with_phase(self, phase_deg: float) -> "Load":
         return dataclasses.replace(self, phase_deg=float(phase_deg))
 
@@ -194,6 +247,25 @@ class Drive:
     @property
     def speed_rpm(self) -> float:
         return abs(self.speed) * 60.0 / (2.0 * np.pi)
+
+    def __repr__(self) -> str:
+        table = f", {self.scale:g} x table {_table_text(self.table)}" if self.table else ""
+        return (f"Drive({self.joint}, {self.speed:.6g} rad/s ({self.speed_rpm:.6g} rpm)"
+                f"{table})")
+
+
+@dataclass(frozen=True)
+class BodyTree:
+    """The URDF part as read: the root link, every link and every joint (fixed ones too),
+    in file order. The Pinocchio model is built from it (engine_model/kinematics.py)."""
+    root: str
+    links: tuple[Link, ...]
+    joints: tuple[Joint, ...]
+
+    def __repr__(self) -> str:
+        fixed = sum(j.type == "fixed" for j in self.joints)
+        return (f"BodyTree(root '{self.root}', {len(self.links)} links, "
+                f"{len(self.joints) - fixed} moving and {fixed} fixed joints)")
 
 
 @dataclass(frozen=True)
@@ -216,7 +288,25 @@ class GearTrain:
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     referenced_files: tuple[tuple[str, str], ...] = field(default=())  # (path, sha256)
     allow_outside: bool = False          # as loaded: may tables leave the model's tree?
-    fixed_joints: tuple[tuple[str, str, str], ...] = ()   # (name, parent, child): merged bodies
+    bodies: BodyTree | None = None
+    nominal_initial: tuple[str, ...] = ()   # joints whose initial speed is the nominal one
+    # reads the {rpm} tables of another speed: (template, rpm, kind) -> (path, table, sha256)
+    speed_tables: Callable[[str, float, str], tuple[str, PeriodicTable, str]] | None = field(
+        default=None, compare=False, repr=False)
+
+    @property
+    def fixed_joints(self) -> tuple[tuple[str, str, str], ...]:
+        """(name, parent, child) of the fixed joints: their bodies move as one."""
+        return tuple((j.name, j.parent, j.child) for j in (self.bodies.joints if self.bodies
+                                                         else ()) if j.type == "fixed")
+
+    def __repr__(self) -> str:
+        rotational = sum(j.is_rotational for j in self.joints)
+        drive = (f", driven at {self.speed_rpm:.6g} rpm" if self.speed_rpm is not None else
+                 f", {len(self.drives)} drives" if self.drives else "")
+        return (f"GearTrain('{self.name}', {len(self.joints)} joints ({rotational} rotational), "
+                f"{len(self.gears)} gears, {len(self.meshes)} meshes, {len(self.contacts)} "
+                f"contacts, {len(self.loads)} loads{drive}; {self.path})")
 
     @property
     def speed_rpm(self) -> float | None:
@@ -226,7 +316,6 @@ class GearTrain:
     @property
     def cycle_time(self) -> float:
         """One four-stroke engine cycle: two revolutions of the (crank) drive.  [s]"""
-        from .errors import EngineModelError
         if len(self.drives) != 1 or self.drives[0].speed == 0:
             raise EngineModelError(f"model '{self.name}': engine cycles need exactly one "
                                    f"<em:drive> with a non-zero speed")
@@ -251,21 +340,18 @@ class GearTrain:
         return tuple(l.name for l in self.loads)
 
     def joint(self, name: str) -> Joint:
-        from .errors import NameLookupError
         for j in self.joints:
             if j.name == name:
                 return j
         raise NameLookupError("joint", name, self.joint_names)
 
     def mesh(self, name: str) -> Mesh:
-        from .errors import NameLookupError
         for m in self.meshes:
             if m.name == name:
                 return m
         raise NameLookupError("mesh", name, self.mesh_names)
 
     def load(self, name: str) -> Load:
-        from .errors import NameLookupError
         for l in self.loads:
             if l.name == name:
                 return l
@@ -285,8 +371,9 @@ class GearTrain:
 
     def with_speed(self, speed_rpm: float) -> "GearTrain":
         """The same train with its (single) drive at ``speed_rpm`` (rev/min, the sign of the
-        file's drive speed kept) and every initial velocity scaled by the same ratio."""
-        from .errors import EngineModelError
+        file's drive speed kept) and every initial velocity scaled by the same ratio; the
+        ``{rpm}`` tables are read for the new speed by the reader that made this description
+        (``speed_tables``)."""
         if len(self.drives) != 1:
             raise EngineModelError(f"model '{self.name}': a speed needs exactly one "
                                    f"<em:drive>, the model has {len(self.drives)}")
@@ -298,30 +385,75 @@ class GearTrain:
             raise EngineModelError(f"speed must be > 0 rpm, got {speed_rpm}")
         new = np.sign(drive.speed) * speed_rpm * 2 * np.pi / 60
         ratio = new / drive.speed
-        from .loader import speed_table
         files = dict(self.referenced_files)
-        changes = {}
+
+        def table(template: str, kind: str) -> PeriodicTable:
+            if self.speed_tables is None:
+                raise EngineModelError(f"model '{self.name}': its {{rpm}} tables can only be "
+                                       f"read for another speed by a model from load_model")
+            reference, found, digest = self.speed_tables(template, speed_rpm, kind)
+            files[reference] = digest
+            return found
         drive = dataclasses.replace(drive, speed=float(new))
         if drive.file_template:
-            table, digest = speed_table(self, drive.file_template, speed_rpm, "drive")
-            drive = dataclasses.replace(drive, table=table)
-            files[drive.file_template.replace("{rpm}", _rpm_text(speed_rpm))] = digest
-        loads = []
-        for load in self.loads:
-            if load.file_template:
-                table, digest = speed_table(self, load.file_template, speed_rpm, "load")
-                files[load.file_template.replace("{rpm}", _rpm_text(speed_rpm))] = digest
-                load = dataclasses.replace(load, table=table)
-            loads.append(load)
-        changes["loads"] = tuple(loads)
-        return self.replace(drives=(drive,), initial_velocity=tuple(
+            drive = dataclasses.replace(drive, table=table(drive.file_template, "drive"))
+        loads = tuple(dataclasses.replace(load, table=table(load.file_template, "load"))
+                      if load.file_template else load for load in self.loads)
+        return self.replace(drives=(drive,), loads=loads, initial_velocity=tuple(
             (n, v * ratio) for n, v in self.initial_velocity),
-            referenced_files=tuple(files.items()), **changes)
+            referenced_files=tuple(files.items()))
 
     def with_mesh(self, name: str, **changes) -> "GearTrain":
-        self.mesh(name)
-        return self.replace(meshes=tuple(dataclasses.replace(m, **changes) if m.name == name
-                                         else m for m in self.meshes))
+        """The same train with mesh ``name`` changed: ``stiffness`` (N/m), ``damping``
+        (N s/m), ``damping_ratio``, ``backlash`` (m), ``law``, ``line_of_action``,
+        ``line_of_action_back``, checked as the file's attributes are. A mesh whose damping
+        comes from a damping ratio keeps the ratio when its stiffness changes (the damping
+        follows, c = 2 zeta sqrt(k m_eff)); a given damping stays as it is."""
+        mesh = self.mesh(name)
+        what = f"mesh '{name}'"
+        for key in changes:
+            if key not in MESH_CHANGES:
+                if key in ATTRIBUTES["mesh"]:
+                    raise ModelError(f"{what}: {key} cannot be changed here (it changes the "
+                                     f"train's layout: edit the model file)")
+                raise unknown_attribute(what, key, MESH_CHANGES)
+        one_damping(what, changes)
+        values = {}
+        for key, value in changes.items():
+            if key in MESH_NUMBERS:
+                values[key] = check_number(what, key, value, *MESH_NUMBERS[key])
+            elif key == "law":
+                values[key] = check_law(what, value)
+            else:
+                values[key] = check_direction(what, key, value)
+        if "backlash" in values and (message := backlash_warning(what, values["backlash"])):
+            warnings.warn(message, ModelWarning, stacklevel=2)
+        if "line_of_action" in values:
+            values.setdefault("line_of_action_back", None)
+        elif "line_of_action_back" in values and mesh.line_of_action is None:
+            raise ModelError(f"{what}: line_of_action_back needs an explicit line_of_action")
+        if "damping" in values:
+            values["damping_ratio"] = None
+        ratio = values.get("damping_ratio", mesh.damping_ratio if "damping" not in values
+                           else None)
+        if ratio is not None and ("damping_ratio" in values or "stiffness" in values):
+            if mesh.effective_mass is None:
+                raise ModelError(f"{what}: damping_ratio needs the mesh's effective mass, "
+                                 f"which the reader derives: give it in the model file, or "
+                                 f"give damping=")
+            values["damping"] = damping_from_ratio(ratio, values.get("stiffness",
+                                                                     mesh.stiffness),
+                                                   mesh.effective_mass)
+        changed = dataclasses.replace(mesh, **values)
+        note = ", ".join(f"{k} = {getattr(changed, k)!r}" for k in values)
+        changed = dataclasses.replace(changed, notes=mesh.notes + (f"with_mesh: {note}",))
+        return self.replace(meshes=tuple(changed if m.name == name else m for m in self.meshes))
+
+    def at_rest(self) -> "GearTrain":
+        """The same train starting with every joint at rest (drives still follow their
+        speed): the default is the nominal speeds where the drives fix them."""
+        return self.replace(initial_velocity=tuple((j.name, 0.0) for j in self.joints),
+                            nominal_initial=())
 
     def describe(self) -> str:
         """A human summary (used by ``engine-model check``)."""
@@ -336,7 +468,7 @@ class GearTrain:
         for m in self.meshes:
             lines.append(f"    {m.name:<16} {m.gear_a} - {m.gear_b}: k = {m.stiffness:.6g} N/m, "
                          f"c = {m.damping:.6g} N s/m, backlash {m.backlash * 1e6:.6g} um ({m.law})")
-            for note in m.notes:
+            for note in m.notes + (m.damping_rule,):
                 lines.append(f"    {'':<16}   {note}")
         if self.contacts:
             lines.append(f"  {len(self.contacts)} contacts:")
@@ -369,6 +501,11 @@ class GearTrain:
             extra = f" + {d.scale:g} x table {d.table.path}" if d.table is not None else ""
             lines.append(f"  drive on {d.joint}: {d.speed:.6g} rad/s{extra}")
         if self.initial_velocity:
-            lines.append("  initial velocities: " + ", ".join(
-                f"{n} {v:.6g}" for n, v in self.initial_velocity))
+            lines.append("  initial velocities (rad/s or m/s): " + ", ".join(
+                f"{n} {v:.6g}" + (" (nominal)" if n in self.nominal_initial else "")
+                for n, v in self.initial_velocity))
+        if self.nominal_initial:
+            lines.append("  (nominal): not in the file; the speed the drives give through the "
+                         "tooth ratios (start at rest: <em:initial ... velocity=\"0\"/> or "
+                         "model.at_rest())")
         return "\n".join(lines)

@@ -22,16 +22,13 @@ from typing import Callable
 import numpy as np
 
 from .contact import LAW_CODES
-from .model import GearTrain, Mesh
-from .tables import PeriodicTable, periodic_table_from_arrays
+from .errors import ModelError
+from .kinematics import (Fail, Kinematics, BodyTree, pinocchio_configuration,  # noqa: F401
+                         rotation_joint, train_geometry)
+from .model import GearTrain
 
-_CHECK_SAMPLES = 3
-_CONSTANT_RTOL = 1e-10
-
-
-def _pinocchio():
-    import pinocchio
-    return pinocchio
+# Names other modules still import from here (rhs.py, analytic.py); kinematics.py has them.
+_Kinematics, _rotation_joint = Kinematics, rotation_joint
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,6 +95,7 @@ class System:
     pin_perm: np.ndarray              # our dof i -> pinocchio velocity index
     urdf: str
     gravity: tuple[float, float, float]
+    bodies: BodyTree                  # what the Pinocchio model is built from
 
     @property
     def nstate(self) -> int:
@@ -135,381 +133,31 @@ class System:
         return x
 
 
-def pinocchio_configuration(neutral: np.ndarray, idx_q: np.ndarray, nq: np.ndarray,
-                            q: np.ndarray) -> np.ndarray:
-    """Pinocchio's q from our joint coordinates: one coordinate per revolute or prismatic
-    joint, (cos, sin) for a continuous one."""
-    qp = np.array(neutral, float)
-    one = nq == 1
-    qp[idx_q[one]] = q[one]
-    two = ~one
-    qp[idx_q[two]] = np.cos(q[two])
-    qp[idx_q[two] + 1] = np.sin(q[two])
-    return qp
-
-
-class _Kinematics:
-    """A Pinocchio model with our joint order and the q <-> pinocchio-q mapping."""
-
-    def __init__(self, train: GearTrain):
-        pin = _pinocchio()
-        self.pin = pin
-        self.model = pin.buildModelFromXML(train.urdf)
-        self.model.gravity.linear = np.array(train.gravity, float)
-        self.data = self.model.createData()
-        names = [j.name for j in train.joints]
-        self.perm = np.zeros(len(names), int)
-        self.idx_q = np.zeros(len(names), int)
-        self.nq = np.zeros(len(names), int)
-        for i, name in enumerate(names):
-            if not self.model.existJointName(name):
-                raise KeyError(name)
-            jid = self.model.getJointId(name)
-            joint = self.model.joints[jid]
-            self.perm[i], self.idx_q[i], self.nq[i] = joint.idx_v, joint.idx_q, joint.nq
-        self.names = names
-
-    @classmethod
-    def from_system(cls, sys: "System") -> "_Kinematics":
-        """Rebuild the Pinocchio model for a configuration-dependent system."""
-        self = cls.__new__(cls)
-        pin = _pinocchio()
-        self.pin = pin
-        self.model = pin.buildModelFromXML(sys.urdf)
-        self.model.gravity.linear = np.array(sys.gravity, float)
-        self.data = self.model.createData()
-        self.perm, self.idx_q, self.nq = sys.pin_perm, sys.pin_index_q, sys.pin_nq
-        self.names = list(sys.joint_names)
-        return self
-
-    def velocity_force(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Coriolis and centrifugal generalized forces C(q, v) v (gravity excluded)."""
-        pin = self.pin
-        vp = np.zeros(self.model.nv)
-        vp[self.perm] = v
-        g = pin.computeGeneralizedGravity(self.model, self.data, self.configuration(q))
-        nle = pin.nonLinearEffects(self.model, self.data, self.configuration(q), vp)
-        return (np.asarray(nle) - np.asarray(g))[self.perm]
-
-    def configuration(self, q: np.ndarray) -> np.ndarray:
-        """Pinocchio configuration for our joint coordinates (angles unwrapped)."""
-        return pinocchio_configuration(self.pin.neutral(self.model), self.idx_q, self.nq, q)
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        upper = np.triu(self.pin.crba(self.model, self.data, self.configuration(q)))
-        full = upper + np.triu(upper, 1).T
-        return full[np.ix_(self.perm, self.perm)]
-
-    def gravity_force(self, q: np.ndarray) -> np.ndarray:
-        g = self.pin.computeGeneralizedGravity(self.model, self.data, self.configuration(q))
-        return -np.asarray(g)[self.perm]
-
-    def frame_jacobian(self, q: np.ndarray, link: str) -> tuple[np.ndarray, np.ndarray]:
-        """(origin in world, 6 x nv world-aligned Jacobian in our dof order) of a link."""
-        pin = self.pin
-        qp = self.configuration(q)
-        pin.computeJointJacobians(self.model, self.data, qp)
-        pin.updateFramePlacements(self.model, self.data)
-        fid = self.model.getFrameId(link)
-        J = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
-        return self.data.oMf[fid].translation.copy(), np.asarray(J)[:, self.perm]
-
-
-def _rotation_joint(train: GearTrain, link: str) -> str | None:
-    """The nearest rotational joint between ``link`` and the root (through fixed joints:
-    a compound idler's second gear turns with the first)."""
-    by_child = {j.child: j for j in train.joints}
-    fixed = {child: parent for _, parent, child in train.fixed_joints}
-    current = link
-    for _ in range(len(by_child) + len(fixed) + 1):
-        if current in by_child:
-            joint = by_child[current]
-            if joint.is_rotational:
-                return joint.name
-            current = joint.parent
-        elif current in fixed:
-            current = fixed[current]
-        else:
-            return None
-    return None
-
-
-@dataclass(frozen=True)
-class _GearEnd:
-    origin: np.ndarray
-    jacobian: np.ndarray
-    axis: np.ndarray
-    base_radius: float
-    joint: str
-
-
-def _gear_end(train, kin, q, mesh, link, fail) -> _GearEnd:
-    gears = {g.link: g for g in train.gears}
-    joint = _rotation_joint(train, link)
-    if joint is None:
-        raise fail(f"mesh '{mesh.name}': gear '{link}' has no revolute or continuous joint to "
-                   f"turn on", mesh.line)
-    origin, J = kin.frame_jacobian(q, link)
-    axis = J[3:, kin.names.index(joint)]
-    return _GearEnd(origin, J, axis / np.linalg.norm(axis), gears[link].base_radius, joint)
-
-
-def _centre_line(a: _GearEnd, b: _GearEnd) -> tuple[np.ndarray, float]:
-    """Unit vector from a's centre to b's in the gears' plane, and the centre distance."""
-    across = b.origin - a.origin
-    across = across - a.axis * (a.axis @ across)
-    distance = float(np.linalg.norm(across))
-    return across / distance, distance
-
-
-def _flank_row(mesh: Mesh, a: _GearEnd, b: _GearEnd, n: np.ndarray, fail,
-               check: bool) -> np.ndarray:
-    """n . (v_a(p_a) - v_b(p_b)) = row . v, at the line's tangent points p_a, p_b."""
-    for end, link in ((a, mesh.gear_a), (b, mesh.gear_b)):
-        if abs(end.axis @ n) > 1e-9:
-            raise fail(f"mesh '{mesh.name}': line_of_action must be perpendicular to the axis "
-                       f"of gear '{link}'", mesh.line)
-    across = b.origin - a.origin
-    across = across - n * (n @ across) - a.axis * (a.axis @ across)
-    distance = float(np.linalg.norm(across))
-    ra, rb = a.base_radius, b.base_radius
-    if check and abs(distance - (ra + rb)) > 1e-6 * (ra + rb):
-        raise fail(f"mesh '{mesh.name}': the line of action must be tangent to both base "
-                   f"circles: the centres are {distance:.6g} m apart across it, the base radii "
-                   f"add up to {ra + rb:.6g} m", mesh.line)
-    t = across / distance
-    pa, pb = a.origin + ra * t, b.origin - rb * t
-    row_a = n @ a.jacobian[:3] + np.cross(pa - a.origin, n) @ a.jacobian[3:]
-    row_b = n @ b.jacobian[:3] + np.cross(pb - b.origin, n) @ b.jacobian[3:]
-    return row_a - row_b
-
-
-def _mesh_rows(train: GearTrain, kin: _Kinematics, q: np.ndarray,
-               fail: Callable[[str, int | None], Exception], check: bool = True
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Line-of-action Jacobian rows of the meshes, drive and back flank. The lines are fixed
-    in space where they lie at ``q`` (tangent to both base circles there, when ``check``)."""
-    nv = len(kin.names)
-    drive = np.zeros((len(train.meshes), nv))
-    back = np.zeros((len(train.meshes), nv))
-    for m, mesh in enumerate(train.meshes):
-        a = _gear_end(train, kin, q, mesh, mesh.gear_a, fail)
-        b = _gear_end(train, kin, q, mesh, mesh.gear_b, fail)
-        drive[m] = _flank_row(mesh, a, b, np.array(mesh.line_of_action), fail, check)
-        back[m] = (drive[m] if mesh.line_of_action_back is None else
-                   _flank_row(mesh, a, b, np.array(mesh.line_of_action_back), fail, check))
-    return drive, back
-
-
-# --- what the loader derives from gear data -------------------------------------------
-DOUBLE_TO_SINGLE_STIFFNESS = 1.75   # see docs/gears.md: makes the mean 0.75 eps + 0.25 c'
-TRANSITION_WIDTH = 0.05             # of a base pitch, cosine ramps between contact zones
-
-
-def contact_ratio_variation(contact_ratio: float, teeth: int) -> PeriodicTable:
-    """Stiffness factor vs gear a's angle over one tooth (mean 1): double tooth contact for
-    the fraction eps - 1 of each base pitch, single contact for the rest, the double zone
-    DOUBLE_TO_SINGLE_STIFFNESS times stiffer, joined by cosine ramps."""
-    eps = contact_ratio
-    if not 1.0 < eps < 2.0:
-        raise ValueError(f"contact ratio {eps:.4g} is outside (1, 2)")
-    s = np.linspace(0.0, 1.0, 241)
-    w = TRANSITION_WIDTH
-
-    def ramp(x):  # 0 -> 1 around x = 0 over the width w
-        return np.where(x <= -w / 2, 0.0, np.where(x >= w / 2, 1.0,
-                        0.5 - 0.5 * np.cos(np.pi * (x + w / 2) / w)))
-    end = eps - 1.0
-    double = ramp(s) * (1 - ramp(s - end)) + ramp(s - 1.0)
-    double = np.maximum(double, 1 - ramp(s))  # wrap-around at s = 0
-    factor = 1.0 + (DOUBLE_TO_SINGLE_STIFFNESS - 1.0) * double
-    factor /= np.trapezoid(factor, s)
-    factor[-1] = factor[0]
-    return periodic_table_from_arrays(s * 360.0 / teeth, factor, "contact_ratio",
-                                      ("angle_deg", "stiffness_factor"))
-
-
-def resolve_meshes(train: GearTrain, fail: Callable[[str, int | None], Exception]) -> GearTrain:
-    """Fill in what the file leaves to be derived: lines of action (`auto`), ISO 6336
-    stiffness, damping from a damping ratio, the contact-ratio stiffness variation."""
-    import dataclasses
-    pending = [m for m in train.meshes if m.line_of_action is None or m.damping_ratio is not None
-               or m.stiffness_source == "iso6336" or m.variation_source == "contact_ratio"]
-    if not pending:
-        return train
-    from .gears import GearPair
-    kin = _Kinematics(train)
-    nv = len(kin.names)
-    q0 = np.zeros(nv)
-    for name, value in train.initial_position:
-        q0[kin.names.index(name)] = value
-    gears = {g.link: g for g in train.gears}
-    meshes = []
-    for mesh in train.meshes:
-        if mesh not in pending:
-            meshes.append(mesh)
-            continue
-        a = _gear_end(train, kin, q0, mesh, mesh.gear_a, fail)
-        b = _gear_end(train, kin, q0, mesh, mesh.gear_b, fail)
-        e, centre = _centre_line(a, b)
-        notes, changes = list(mesh.notes), {}
-        ga, gb = gears[mesh.gear_a], gears[mesh.gear_b]
-        pair = None
-        if ga.has_geometry and gb.has_geometry:
-            if abs(ga.helix_angle_deg) != abs(gb.helix_angle_deg) or \
-                    ga.module != gb.module or ga.pressure_angle_deg != gb.pressure_angle_deg:
-                raise fail(f"mesh '{mesh.name}': gears '{ga.link}' and '{gb.link}' need the "
-                           f"same module, pressure angle and helix angle", mesh.line)
-            try:
-                pair = GearPair(ga.teeth, gb.teeth, ga.module, ga.pressure_angle_deg,
-                                min(ga.face_width, gb.face_width), ga.profile_shift,
-                                gb.profile_shift, abs(ga.helix_angle_deg), centre)
-            except ValueError as exc:
-                raise fail(f"mesh '{mesh.name}': {exc}", mesh.line) from None
-            notes.append(f"centre distance {centre:.6g} m, operating pressure angle "
-                         f"{pair.operating_pressure_angle_deg:.4f} deg, contact ratio "
-                         f"{pair.contact_ratio:.4f}")
-        if mesh.line_of_action is None:
-            ra, rb = a.base_radius, b.base_radius
-            if ra + rb >= centre:
-                raise fail(f"mesh '{mesh.name}': the base circles overlap (radii add up to "
-                           f"{ra + rb:.6g} m, centres {centre:.6g} m apart)", mesh.line)
-            alpha = np.arccos((ra + rb) / centre)
-            u = np.cross(a.axis, e)
-            drive = np.cos(alpha) * u + np.sin(alpha) * e
-            back = np.cos(alpha) * u - np.sin(alpha) * e
-            changes["line_of_action"] = tuple(float(x) for x in drive)
-            changes["line_of_action_back"] = tuple(float(x) for x in back)
-            notes.append(f"lines of action at {np.degrees(alpha):.4f} deg: drive "
-                         f"({drive[0]:.4f}, {drive[1]:.4f}, {drive[2]:.4f}), back "
-                         f"({back[0]:.4f}, {back[1]:.4f}, {back[2]:.4f})")
-        stiffness = mesh.stiffness
-        if mesh.stiffness_source == "iso6336":
-            stiffness = float(pair.mesh_stiffness())
-            changes["stiffness"] = stiffness
-            notes.append(f"ISO 6336-1 method B: c' = {pair.single_stiffness():.4f} N/(mm um), "
-                         f"c_gamma_alpha = {pair.mesh_stiffness_per_width():.4f} N/(mm um), "
-                         f"k = {stiffness:.6g} N/m")
-        if mesh.damping_ratio is not None:
-            M = kin.mass_matrix(q0)
-            driven = {d.joint for d in train.drives}   # held: infinite effective inertia
-            rot = np.array([j.is_rotational and j.name not in driven for j in train.joints])
-            draft = dataclasses.replace(mesh, **{k: v for k, v in changes.items()
-                                                 if k.startswith("line")})
-            row, _ = _mesh_rows(train.replace(meshes=(draft,)), kin, q0, fail)
-            g = row[0][rot]
-            m_eff = 1.0 / float(g @ np.linalg.solve(M[np.ix_(rot, rot)], g))
-            damping = 2 * mesh.damping_ratio * np.sqrt(stiffness * m_eff)
-            changes["damping"] = float(damping)
-            notes.append(f"damping ratio {mesh.damping_ratio:g} with effective mass "
-                         f"{m_eff:.6g} kg: c = {damping:.6g} N s/m")
-        if mesh.variation_source == "contact_ratio":
-            try:
-                changes["stiffness_variation"] = contact_ratio_variation(pair.contact_ratio,
-                                                                          ga.teeth)
-            except ValueError as exc:
-                raise fail(f"mesh '{mesh.name}': stiffness_variation: {exc}", mesh.line) from None
-            notes.append(f"stiffness varies with the contact ratio {pair.contact_ratio:.4f} "
-                         f"(double-tooth zones {DOUBLE_TO_SINGLE_STIFFNESS:g} x single)")
-        meshes.append(dataclasses.replace(mesh, notes=tuple(notes), **changes))
-    return train.replace(meshes=tuple(meshes))
-
-
-def check_with_pinocchio(train: GearTrain, fail: Callable[[str, int | None], Exception]) -> None:
-    """Load-time checks that need Pinocchio (called by the loader)."""
-    try:
-        build_system(train, fail)
-    except RuntimeError as exc:
-        raise fail(f"Pinocchio could not build the model: {exc}", None) from None
-
-
-def _nominal_speeds(G: np.ndarray, v0: np.ndarray, rotational: np.ndarray,
-                    drive_dof: np.ndarray, drive_speed: np.ndarray) -> np.ndarray:
-    """Initial speeds, minimally corrected so that every mesh is kinematically compatible
-    (G omega = 0) with the drives at their mean speed; zero for prismatic joints."""
-    omega = np.where(rotational, v0, 0.0)
-    omega[drive_dof] = drive_speed
-    free = np.flatnonzero(rotational & ~np.isin(np.arange(len(v0)), drive_dof))
-    G = G[np.any(G[:, rotational] != 0, axis=1)] if G.size else G
-    if G.shape[0] == 0 or free.size == 0:
-        return omega
-    residual = G @ omega
-    correction, *_ = np.linalg.lstsq(G[:, free], residual, rcond=None)
-    omega[free] -= correction
-    return omega
-
-
-def build_system(train: GearTrain, fail: Callable[[str, int | None], Exception] | None = None
-                 ) -> System:
+def build_system(train: GearTrain, fail: Fail | None = None) -> System:
     """Flat arrays of ``train``; ``fail(message, line)`` makes the error to raise."""
     if fail is None:
-        from .errors import ModelError
-
         def fail(message, line):
             return ModelError(message, train.path, line)
-    kin = _Kinematics(train)
+    geo = train_geometry(train, fail)
+    kin, q0, M, Minv = geo.kinematics, geo.q0, geo.mass_matrix, geo.mass_inverse
+    G_drive, G_back, cam_dof, gravity = geo.jacobian, geo.jacobian_back, geo.cam_dof, geo.gravity_force
     nv = len(train.joints)
-    names = tuple(j.name for j in train.joints)
+    names = train.joint_names
     index = {n: i for i, n in enumerate(names)}
     rotational = np.array([j.is_rotational for j in train.joints])
-    q0 = np.zeros(nv)
-    for name, value in train.initial_position:
-        q0[index[name]] = value
     v0 = np.zeros(nv)
     for name, value in train.initial_velocity:
         v0[index[name]] = value
-
-    M = kin.mass_matrix(q0)
-    Gd, Gb = _mesh_rows(train, kin, q0, fail)
-    gravity = kin.gravity_force(q0)
-    constant = True
-    rng = np.random.default_rng(12345)
-    for _ in range(_CHECK_SAMPLES):
-        q = q0 + np.where(rotational, rng.uniform(-np.pi, np.pi, nv), rng.uniform(-1e-4, 1e-4, nv))
-        scale = np.abs(M).max()
-        if np.abs(kin.mass_matrix(q) - M).max() > _CONSTANT_RTOL * scale:
-            constant = False
-        if np.abs(kin.gravity_force(q) - gravity).max() > _CONSTANT_RTOL * max(1.0, np.abs(gravity).max()):
-            constant = False
-        if train.meshes:
-            turned = np.where(rotational, q, q0)      # rotations only: bearings stay put
-            Gq, _ = _mesh_rows(train, kin, turned, fail, check=False)
-            if np.abs(Gq - Gd).max() > 1e-6 * np.abs(Gd).max():
-                bad = int(np.argmax(np.abs(Gq - Gd).max(axis=1)))
-                raise fail(f"mesh '{train.meshes[bad].name}': its line of action moves with the "
-                           f"configuration (a gear on a moving carrier), which is not supported",
-                           train.meshes[bad].line)
-    diag = np.diag(M)
-    for i, joint in enumerate(train.joints):
-        if diag[i] <= 0.0:
-            what = "mass" if not joint.is_rotational else "inertia about its axis"
-            raise fail(f"joint '{joint.name}': the bodies it moves have zero {what}", joint.line)
-    try:
-        Minv = np.linalg.inv(M)
-    except np.linalg.LinAlgError:
-        raise fail("the mass matrix is singular", None) from None
-
-    # joint-space contacts
     contacts = train.contacts
-    Gc = np.zeros((len(contacts), nv))
-    for i, c in enumerate(contacts):
-        for joint, coefficient in zip(c.joints, c.coefficients):
-            Gc[i, index[joint]] += coefficient
-    G_drive = np.vstack([Gd.reshape(-1, nv), Gc])
-    G_back = np.vstack([Gb.reshape(-1, nv), Gc])
     elements = list(train.meshes) + list(contacts)
     nm = len(elements)
-    cam_dof = np.array([index[c.cam.joint] if c.cam else -1 for c in contacts], int)
-    cam_dof = np.concatenate([np.full(len(train.meshes), -1, int), cam_dof])
-    kvar_dof = np.array([index[_rotation_joint(train, m.gear_a)]
+    kvar_dof = np.array([index[rotation_joint(train, m.gear_a)]
                          if m.stiffness_variation is not None else -1 for m in train.meshes]
                         + [-1] * len(contacts), int)
 
     drive_dof = np.array([index[d.joint] for d in train.drives], int)
     drive_speed = np.array([d.speed for d in train.drives], float)
-    non_cam = G_drive[cam_dof < 0]
-    omega = _nominal_speeds(np.vstack([non_cam, G_back[cam_dof < 0]]), v0, rotational,
-                            drive_dof, drive_speed)
+    omega = geo.nominal_speeds(v0)
     free = np.setdiff1d(np.arange(nv), drive_dof)
     Mff_inv = np.linalg.inv(M[np.ix_(free, free)]) if free.size else np.zeros((0, 0))
     Mfp = M[np.ix_(free, drive_dof)]
@@ -532,7 +180,7 @@ def build_system(train: GearTrain, fail: Callable[[str, int | None], Exception] 
     return System(
         joint_names=names, joint_rotational=frozen(rotational), nv=nv, q0=frozen(q0),
         v0=frozen(v0), omega_nominal=frozen(omega), mass_matrix=frozen(M),
-        mass_inverse=frozen(Minv), constant_mass=constant, gravity_force=frozen(gravity),
+        mass_inverse=frozen(Minv), constant_mass=geo.constant_mass, gravity_force=frozen(gravity),
         mesh_names=tuple(e.name for e in elements), nmesh=nm,
         mesh_jacobian=frozen(G_drive), mesh_jacobian_back=frozen(G_back),
         mesh_constant=frozen([0.0] * len(train.meshes) + [c.offset for c in contacts]),
@@ -577,4 +225,4 @@ def build_system(train: GearTrain, fail: Callable[[str, int | None], Exception] 
                                  for d in train.drives),
         free_dof=frozen(free), free_mass_inverse=frozen(Mff_inv), free_drive_mass=frozen(Mfp),
         pin_index_q=frozen(kin.idx_q), pin_nq=frozen(kin.nq), pin_perm=frozen(kin.perm),
-        urdf=train.urdf, gravity=train.gravity)
+        urdf=train.urdf, gravity=train.gravity, bodies=train.bodies)

@@ -1,0 +1,537 @@
+"""The Pinocchio model of a gear train and the mesh geometry read from it.
+
+The Pinocchio model is built directly from the bodies and joints the reader parsed (the
+URDF part of the model file), with the same operations, in the same order, as Pinocchio's
+URDF parser performs them (pinocchio/src/parsers/urdf/model.hxx, urdfdom's tree order:
+children of a link sorted by joint name), so mass matrices and Jacobians are the parser's to
+the last bit. It differs in what a gear train does not need: a frame is added only for the
+links asked for (the gears), not for every link and fixed joint. Pinocchio's ``addFrame``
+looks every new name up among all frames, which made loading quadratic in the number of
+links (16,000 links: 1.9 s in the parser; 150,000: minutes); this build is linear.
+
+Joints are always looked up by name: siblings are ordered by name, and a ``continuous``
+joint has two coordinates (cos, sin) but one velocity.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from .gears import GearPair
+from .model import BodyTree, GearTrain, Joint, Mesh, damping_from_ratio
+from .tables import PeriodicTable, periodic_table_from_arrays
+
+Fail = Callable[[str, "int | None"], Exception]
+_CHECK_SAMPLES = 3
+_CONSTANT_RTOL = 1e-10
+_JOINT_MODELS = {   # (type, aligned axis) -> Pinocchio joint model; None: unaligned
+    ("revolute", 0): pin.JointModelRX, ("revolute", 1): pin.JointModelRY,
+    ("revolute", 2): pin.JointModelRZ, ("revolute", None): pin.JointModelRevoluteUnaligned,
+    ("continuous", 0): pin.JointModelRUBX, ("continuous", 1): pin.JointModelRUBY,
+    ("continuous", 2): pin.JointModelRUBZ,
+    ("continuous", None): pin.JointModelRevoluteUnboundedUnaligned,
+    ("prismatic", 0): pin.JointModelPX, ("prismatic", 1): pin.JointModelPY,
+    ("prismatic", 2): pin.JointModelPZ, ("prismatic", None): pin.JointModelPrismaticUnaligned,
+}
+
+
+@functools.lru_cache(maxsize=1024)     # most origins repeat a few orientations
+def rotation_from_rpy(rpy: tuple[float, float, float]) -> np.ndarray:
+    """urdfdom's Rotation::setFromRPY (a normalised quaternion), as a matrix by Eigen."""
+    phi, the, psi = (0.5 * float(a) for a in rpy)
+    x = math.sin(phi) * math.cos(the) * math.cos(psi) - math.cos(phi) * math.sin(the) * math.sin(psi)
+    y = math.cos(phi) * math.sin(the) * math.cos(psi) + math.sin(phi) * math.cos(the) * math.sin(psi)
+    z = math.cos(phi) * math.cos(the) * math.sin(psi) - math.sin(phi) * math.sin(the) * math.cos(psi)
+    w = math.cos(phi) * math.cos(the) * math.cos(psi) + math.sin(phi) * math.sin(the) * math.sin(psi)
+    s = math.sqrt(x * x + y * y + z * z + w * w)
+    return pin.Quaternion(w / s, x / s, y / s, z / s).matrix()
+
+
+def _placement(joint: Joint) -> pin.SE3:
+    return pin.SE3(rotation_from_rpy(tuple(joint.origin_rpy)), np.array(joint.origin_xyz, float))
+
+
+def _aligned(axis: np.ndarray) -> int | None:
+    """Eigen's isApprox(UnitX/Y/Z) test of Pinocchio's extractCartesianAxis."""
+    for k in range(3):
+        unit = np.eye(3)[k]
+        if np.linalg.norm(axis - unit) <= 1e-12 * min(np.linalg.norm(axis), 1.0):
+            return k
+    return None
+
+
+def build_pinocchio_model(bodies: BodyTree, frame_links=()) -> pin.Model:
+    """The Pinocchio model of ``bodies``, with a body frame for each of ``frame_links``.
+
+    Each inertia update of the parser is repeated, zero ones included (Pinocchio's
+    ``addFrame`` adds the frame's inertia, zero for joint and body frames, and that sum
+    rounds the centre of mass), so the joint inertias are the parser's bit for bit."""
+    model = pin.Model()
+    zero, identity = pin.Inertia.Zero(), pin.SE3.Identity()
+    inertias = {link.name: _inertia(link) for link in bodies.links}
+    children: dict[str, list[Joint]] = {}
+    for joint in bodies.joints:
+        children.setdefault(joint.parent, []).append(joint)
+    for group in children.values():
+        group.sort(key=lambda j: j.name)           # urdfdom keeps its joints in a std::map
+    wanted = set(frame_links)
+    frame = {bodies.root: (0, identity)}   # link -> (joint it moves with, placement on it)
+    stack = list(reversed(children.get(bodies.root, ())))
+    while stack:                           # depth first, pre-order, as parseTree recurses
+        joint = stack.pop()
+        parent_joint, placement = frame[joint.parent]
+        offset = placement * _placement(joint)
+        body = inertias[joint.child]
+        if joint.type == "fixed":
+            model.appendBodyToJoint(parent_joint, body, offset)      # the FIXED_JOINT frame
+            model.appendBodyToJoint(parent_joint, zero, offset)      # its body frame
+            frame[joint.child] = (parent_joint, offset)
+        else:
+            axis = np.array(joint.axis, float)
+            aligned = _aligned(axis)
+            body_placement = identity
+            if aligned is None and joint.type == "continuous":
+                # Pinocchio's Python API cannot give an unbounded revolute joint an axis: turn
+                # the joint frame so that its z is the axis, and the child's frame back
+                turn = pin.SE3(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]),
+                                                             axis).matrix(), np.zeros(3))
+                offset, body_placement, aligned = offset * turn, turn.inverse(), 2
+            kind = _JOINT_MODELS[(joint.type, aligned)]
+            jmodel = kind() if aligned is not None else kind(axis / np.linalg.norm(axis))
+            jid = model.addJoint(parent_joint, jmodel, offset, joint.name)
+            model.appendBodyToJoint(jid, zero, identity)             # the joint frame
+            if not _is_zero(body):
+                model.appendBodyToJoint(jid, body, body_placement)
+            model.appendBodyToJoint(jid, zero, body_placement)       # the body frame
+            frame[joint.child] = (jid, body_placement)
+        if joint.child in wanted:
+            jid, where = frame[joint.child]
+            model.addFrame(pin.Frame(joint.child, jid, 0, where, pin.FrameType.BODY), False)
+        stack.extend(reversed(children.get(joint.child, ())))
+    return model
+
+
+def _inertia(link) -> pin.Inertia:
+    """Pinocchio's convertFromUrdf: the tensor turned into the link frame."""
+    ixx, ixy, ixz, iyy, iyz, izz = link.inertia
+    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], float)
+    rotation = rotation_from_rpy(tuple(link.inertia_rpy))
+    return pin.Inertia(float(link.mass), np.array(link.center_of_mass, float),
+                       _product(_product(rotation, tensor), rotation.T))
+
+
+def _product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A 3 x 3 product summed as Eigen's fixed-size product sums it, ((a0 b0 + a1 b1) +
+    a2 b2) without fused multiply-adds (numpy's BLAS may fuse or reorder them)."""
+    a, b = a.tolist(), b.tolist()
+    return np.array([[(a[i][0] * b[0][j] + a[i][1] * b[1][j]) + a[i][2] * b[2][j]
+                      for j in range(3)] for i in range(3)])
+
+
+def _is_zero(inertia: pin.Inertia) -> bool:
+    return inertia.mass == 0.0 and not np.any(inertia.lever) and not np.any(inertia.inertia)
+
+
+def pinocchio_configuration(neutral: np.ndarray, idx_q: np.ndarray, nq: np.ndarray,
+                            q: np.ndarray) -> np.ndarray:
+    """Pinocchio's q from our joint coordinates: one coordinate per revolute or prismatic
+    joint, (cos, sin) for a continuous one."""
+    qp = np.array(neutral, float)
+    one = nq == 1
+    qp[idx_q[one]] = q[one]
+    two = ~one
+    qp[idx_q[two]] = np.cos(q[two])
+    qp[idx_q[two] + 1] = np.sin(q[two])
+    return qp
+
+
+class Kinematics:
+    """A Pinocchio model with our joint order and the q <-> pinocchio-q mapping."""
+
+    def __init__(self, bodies: BodyTree, joint_names, gravity, frame_links=()):
+        self.model = build_pinocchio_model(bodies, tuple(frame_links))
+        self.model.gravity.linear = np.array(gravity, float)
+        self.data = self.model.createData()
+        self.pin = pin
+        names = list(joint_names)
+        self.perm = np.zeros(len(names), int)
+        self.idx_q = np.zeros(len(names), int)
+        self.nq = np.zeros(len(names), int)
+        for i, name in enumerate(names):
+            joint = self.model.joints[self.model.getJointId(name)]
+            self.perm[i], self.idx_q[i], self.nq[i] = joint.idx_v, joint.idx_q, joint.nq
+        self.names = names
+        self.neutral = pin.neutral(self.model)
+
+    @classmethod
+    def of_train(cls, train: GearTrain) -> "Kinematics":
+        """With a frame on every gear (for the mesh geometry)."""
+        return cls(train.bodies, train.joint_names, train.gravity, [g.link for g in train.gears])
+
+    @classmethod
+    def from_system(cls, sys) -> "Kinematics":
+        """For a configuration-dependent system (mass matrix and velocity forces)."""
+        return cls(sys.bodies, sys.joint_names, sys.gravity)
+
+    def velocity_force(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis and centrifugal generalized forces C(q, v) v (gravity excluded)."""
+        pin = self.pin
+        vp = np.zeros(self.model.nv)
+        vp[self.perm] = v
+        g = pin.computeGeneralizedGravity(self.model, self.data, self.configuration(q))
+        nle = pin.nonLinearEffects(self.model, self.data, self.configuration(q), vp)
+        return (np.asarray(nle) - np.asarray(g))[self.perm]
+
+    def configuration(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio configuration for our joint coordinates (angles unwrapped)."""
+        return pinocchio_configuration(self.neutral, self.idx_q, self.nq, q)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        upper = np.triu(self.pin.crba(self.model, self.data, self.configuration(q)))
+        full = upper + np.triu(upper, 1).T
+        return full[np.ix_(self.perm, self.perm)]
+
+    def gravity_force(self, q: np.ndarray) -> np.ndarray:
+        g = self.pin.computeGeneralizedGravity(self.model, self.data, self.configuration(q))
+        return -np.asarray(g)[self.perm]
+
+    def frame_jacobian(self, q: np.ndarray, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """(origin in world, 6 x nv world-aligned Jacobian in our dof order) of a link."""
+        pin = self.pin
+        qp = self.configuration(q)
+        pin.computeJointJacobians(self.model, self.data, qp)
+        pin.updateFramePlacements(self.model, self.data)
+        fid = self.model.getFrameId(link)
+        J = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        return self.data.oMf[fid].translation.copy(), np.asarray(J)[:, self.perm]
+
+
+def rotation_joint(train: GearTrain, link: str) -> str | None:
+    """The nearest rotational joint between ``link`` and the root (through fixed joints:
+    a compound idler's second gear turns with the first)."""
+    by_child = {j.child: j for j in train.joints}
+    fixed = {child: parent for _, parent, child in train.fixed_joints}
+    current = link
+    for _ in range(len(by_child) + len(fixed) + 1):
+        if current in by_child:
+            joint = by_child[current]
+            if joint.is_rotational:
+                return joint.name
+            current = joint.parent
+        elif current in fixed:
+            current = fixed[current]
+        else:
+            return None
+    return None
+
+
+@dataclass(frozen=True)
+class _GearEnd:
+    origin: np.ndarray
+    jacobian: np.ndarray
+    axis: np.ndarray
+    base_radius: float
+    joint: str
+
+
+def _gear_end(train, kin, q, mesh, link, fail) -> _GearEnd:
+    gears = {g.link: g for g in train.gears}
+    joint = rotation_joint(train, link)
+    if joint is None:
+        raise fail(f"mesh '{mesh.name}': gear '{link}' has no revolute or continuous joint to "
+                   f"turn on", mesh.line)
+    origin, J = kin.frame_jacobian(q, link)
+    axis = J[3:, kin.names.index(joint)]
+    return _GearEnd(origin, J, axis / np.linalg.norm(axis), gears[link].base_radius, joint)
+
+
+def _centre_line(a: _GearEnd, b: _GearEnd) -> tuple[np.ndarray, float]:
+    """Unit vector from a's centre to b's in the gears' plane, and the centre distance."""
+    across = b.origin - a.origin
+    across = across - a.axis * (a.axis @ across)
+    distance = float(np.linalg.norm(across))
+    return across / distance, distance
+
+
+def _flank_row(mesh: Mesh, a: _GearEnd, b: _GearEnd, n: np.ndarray, fail,
+               check: bool) -> np.ndarray:
+    """n . (v_a(p_a) - v_b(p_b)) = row . v, at the line's tangent points p_a, p_b."""
+    for end, link in ((a, mesh.gear_a), (b, mesh.gear_b)):
+        if abs(end.axis @ n) > 1e-9:
+            raise fail(f"mesh '{mesh.name}': line_of_action must be perpendicular to the axis "
+                       f"of gear '{link}'", mesh.line)
+    across = b.origin - a.origin
+    across = across - n * (n @ across) - a.axis * (a.axis @ across)
+    distance = float(np.linalg.norm(across))
+    ra, rb = a.base_radius, b.base_radius
+    if check and abs(distance - (ra + rb)) > 1e-6 * (ra + rb):
+        raise fail(f"mesh '{mesh.name}': the line of action must be tangent to both base "
+                   f"circles: the centres are {distance:.6g} m apart across it, the base radii "
+                   f"add up to {ra + rb:.6g} m", mesh.line)
+    t = across / distance
+    pa, pb = a.origin + ra * t, b.origin - rb * t
+    row_a = n @ a.jacobian[:3] + np.cross(pa - a.origin, n) @ a.jacobian[3:]
+    row_b = n @ b.jacobian[:3] + np.cross(pb - b.origin, n) @ b.jacobian[3:]
+    return row_a - row_b
+
+
+def mesh_rows(train: GearTrain, kin: Kinematics, q: np.ndarray,
+               fail: Fail, check: bool = True
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Line-of-action Jacobian rows of the meshes, drive and back flank. The lines are fixed
+    in space where they lie at ``q`` (tangent to both base circles there, when ``check``)."""
+    nv = len(kin.names)
+    drive = np.zeros((len(train.meshes), nv))
+    back = np.zeros((len(train.meshes), nv))
+    for m, mesh in enumerate(train.meshes):
+        a = _gear_end(train, kin, q, mesh, mesh.gear_a, fail)
+        b = _gear_end(train, kin, q, mesh, mesh.gear_b, fail)
+        drive[m] = _flank_row(mesh, a, b, np.array(mesh.line_of_action), fail, check)
+        back[m] = (drive[m] if mesh.line_of_action_back is None else
+                   _flank_row(mesh, a, b, np.array(mesh.line_of_action_back), fail, check))
+    return drive, back
+
+
+# --- what the loader derives from gear data -------------------------------------------
+DOUBLE_TO_SINGLE_STIFFNESS = 1.75   # see docs/gears.md: makes the mean 0.75 eps + 0.25 c'
+TRANSITION_WIDTH = 0.05             # of a base pitch, cosine ramps between contact zones
+
+
+def contact_ratio_variation(contact_ratio: float, teeth: int) -> PeriodicTable:
+    """Stiffness factor vs gear a's angle over one tooth (mean 1): double tooth contact for
+    the fraction eps - 1 of each base pitch, single contact for the rest, the double zone
+    DOUBLE_TO_SINGLE_STIFFNESS times stiffer, joined by cosine ramps."""
+    eps = contact_ratio
+    if not 1.0 < eps < 2.0:
+        raise ValueError(f"contact ratio {eps:.4g} is outside (1, 2)")
+    s = np.linspace(0.0, 1.0, 241)
+    w = TRANSITION_WIDTH
+
+    def ramp(x):  # 0 -> 1 around x = 0 over the width w
+        return np.where(x <= -w / 2, 0.0, np.where(x >= w / 2, 1.0,
+                        0.5 - 0.5 * np.cos(np.pi * (x + w / 2) / w)))
+    end = eps - 1.0
+    double = ramp(s) * (1 - ramp(s - end)) + ramp(s - 1.0)
+    double = np.maximum(double, 1 - ramp(s))  # wrap-around at s = 0
+    factor = 1.0 + (DOUBLE_TO_SINGLE_STIFFNESS - 1.0) * double
+    factor /= np.trapezoid(factor, s)
+    factor[-1] = factor[0]
+    return periodic_table_from_arrays(s * 360.0 / teeth, factor, "contact_ratio",
+                                      ("angle_deg", "stiffness_factor"))
+
+
+def resolve_meshes(train: GearTrain, fail: Fail) -> GearTrain:
+    """Fill in what the file leaves to be derived: lines of action (`auto`), ISO 6336
+    stiffness, damping from a damping ratio, the contact-ratio stiffness variation."""
+    pending = [m for m in train.meshes if m.line_of_action is None or m.damping_ratio is not None
+               or m.stiffness_source == "iso6336" or m.variation_source == "contact_ratio"]
+    if not pending:
+        return train
+    kin = _kinematics(train, fail)
+    nv = len(kin.names)
+    q0 = np.zeros(nv)
+    for name, value in train.initial_position:
+        q0[kin.names.index(name)] = value
+    gears = {g.link: g for g in train.gears}
+    meshes = []
+    for mesh in train.meshes:
+        if mesh not in pending:
+            meshes.append(mesh)
+            continue
+        a = _gear_end(train, kin, q0, mesh, mesh.gear_a, fail)
+        b = _gear_end(train, kin, q0, mesh, mesh.gear_b, fail)
+        e, centre = _centre_line(a, b)
+        notes, changes = list(mesh.notes), {}
+        ga, gb = gears[mesh.gear_a], gears[mesh.gear_b]
+        pair = None
+        if ga.has_geometry and gb.has_geometry:
+            if abs(ga.helix_angle_deg) != abs(gb.helix_angle_deg) or \
+                    ga.module != gb.module or ga.pressure_angle_deg != gb.pressure_angle_deg:
+                raise fail(f"mesh '{mesh.name}': gears '{ga.link}' and '{gb.link}' need the "
+                           f"same module, pressure angle and helix angle", mesh.line)
+            try:
+                pair = GearPair(ga.teeth, gb.teeth, ga.module, ga.pressure_angle_deg,
+                                min(ga.face_width, gb.face_width), ga.profile_shift,
+                                gb.profile_shift, abs(ga.helix_angle_deg), centre)
+            except ValueError as exc:
+                raise fail(f"mesh '{mesh.name}': {exc}", mesh.line) from None
+            notes.append(f"centre distance {centre:.6g} m, operating pressure angle "
+                         f"{pair.operating_pressure_angle_deg:.4f} deg, contact ratio "
+                         f"{pair.contact_ratio:.4f}")
+        if mesh.line_of_action is None:
+            ra, rb = a.base_radius, b.base_radius
+            if ra + rb >= centre:
+                raise fail(f"mesh '{mesh.name}': the base circles overlap (radii add up to "
+                           f"{ra + rb:.6g} m, centres {centre:.6g} m apart)", mesh.line)
+            alpha = np.arccos((ra + rb) / centre)
+            u = np.cross(a.axis, e)
+            drive = np.cos(alpha) * u + np.sin(alpha) * e
+            back = np.cos(alpha) * u - np.sin(alpha) * e
+            changes["line_of_action"] = tuple(float(x) for x in drive)
+            changes["line_of_action_back"] = tuple(float(x) for x in back)
+            notes.append(f"lines of action at {np.degrees(alpha):.4f} deg: drive "
+                         f"({drive[0]:.4f}, {drive[1]:.4f}, {drive[2]:.4f}), back "
+                         f"({back[0]:.4f}, {back[1]:.4f}, {back[2]:.4f})")
+        stiffness = mesh.stiffness
+        if mesh.stiffness_source == "iso6336":
+            stiffness = float(pair.mesh_stiffness())
+            changes["stiffness"] = stiffness
+            notes.append(f"ISO 6336-1 method B: c' = {pair.single_stiffness():.4f} N/(mm um), "
+                         f"c_gamma_alpha = {pair.mesh_stiffness_per_width():.4f} N/(mm um), "
+                         f"k = {stiffness:.6g} N/m")
+        if mesh.damping_ratio is not None:
+            M = kin.mass_matrix(q0)
+            driven = {d.joint for d in train.drives}   # held: infinite effective inertia
+            rot = np.array([j.is_rotational and j.name not in driven for j in train.joints])
+            draft = dataclasses.replace(mesh, **{k: v for k, v in changes.items()
+                                                 if k.startswith("line")})
+            row, _ = mesh_rows(train.replace(meshes=(draft,)), kin, q0, fail)
+            g = row[0][rot]
+            m_eff = 1.0 / float(g @ np.linalg.solve(M[np.ix_(rot, rot)], g))
+            damping = damping_from_ratio(mesh.damping_ratio, stiffness, m_eff)
+            changes["damping"] = damping
+            changes["effective_mass"] = m_eff
+            notes.append(f"damping ratio {mesh.damping_ratio:g} with effective mass "
+                         f"{m_eff:.6g} kg: c = {damping:.6g} N s/m")
+        if mesh.variation_source == "contact_ratio":
+            try:
+                changes["stiffness_variation"] = contact_ratio_variation(pair.contact_ratio,
+                                                                          ga.teeth)
+            except ValueError as exc:
+                raise fail(f"mesh '{mesh.name}': stiffness_variation: {exc}", mesh.line) from None
+            notes.append(f"stiffness varies with the contact ratio {pair.contact_ratio:.4f} "
+                         f"(double-tooth zones {DOUBLE_TO_SINGLE_STIFFNESS:g} x single)")
+        meshes.append(dataclasses.replace(mesh, notes=tuple(notes), **changes))
+    return train.replace(meshes=tuple(meshes))
+
+
+
+
+def nominal_speeds(G: np.ndarray, v0: np.ndarray, rotational: np.ndarray,
+                    drive_dof: np.ndarray, drive_speed: np.ndarray) -> np.ndarray:
+    """Initial speeds, minimally corrected so that every mesh is kinematically compatible
+    (G omega = 0) with the drives at their mean speed; zero for prismatic joints."""
+    omega = np.where(rotational, v0, 0.0)
+    omega[drive_dof] = drive_speed
+    free = np.flatnonzero(rotational & ~np.isin(np.arange(len(v0)), drive_dof))
+    G = G[np.any(G[:, rotational] != 0, axis=1)] if G.size else G
+    if G.shape[0] == 0 or free.size == 0:
+        return omega
+    residual = G @ omega
+    correction, *_ = np.linalg.lstsq(G[:, free], residual, rcond=None)
+    omega[free] -= correction
+    return omega
+
+
+
+
+@dataclass(frozen=True, eq=False)
+class TrainGeometry:
+    """What the Pinocchio model says about a train at its initial configuration q0: mass
+    matrix, gravity, the contact elements' rows (meshes from their lines of action, then
+    joint-space contacts from their coefficients: d = G q + constant)."""
+    train: GearTrain
+    kinematics: Kinematics
+    q0: np.ndarray
+    mass_matrix: np.ndarray
+    mass_inverse: np.ndarray
+    constant_mass: bool
+    gravity_force: np.ndarray
+    jacobian: np.ndarray          # (nmesh + ncontact, nv), drive flank
+    jacobian_back: np.ndarray
+    cam_dof: np.ndarray           # int, -1: no cam term
+
+    def nominal_speeds(self, v0: np.ndarray) -> np.ndarray:
+        """``v0`` minimally corrected so that every mesh and cam-free contact is kinematically
+        compatible with the drives at their mean speed (prismatic joints 0)."""
+        plain = self.cam_dof < 0
+        train = self.train
+        index = {n: i for i, n in enumerate(train.joint_names)}
+        return nominal_speeds(np.vstack([self.jacobian[plain], self.jacobian_back[plain]]), v0,
+                              np.array([j.is_rotational for j in train.joints]),
+                              np.array([index[d.joint] for d in train.drives], int),
+                              np.array([d.speed for d in train.drives], float))
+
+    def speeds_fixed_by_drives(self) -> np.ndarray:
+        """Bool per joint: a rotational joint whose speed the drives fix through the meshes
+        (no kinematically compatible motion leaves the drives still and moves it)."""
+        train = self.train
+        rotational = np.array([j.is_rotational for j in train.joints])
+        driven = np.isin(train.joint_names, [d.joint for d in train.drives])
+        free = rotational & ~driven
+        if not train.drives or not free.any():
+            return np.zeros(len(rotational), bool)
+        plain = self.cam_dof < 0
+        G = np.vstack([self.jacobian[plain], self.jacobian_back[plain]])[:, free]
+        # the null space of G over the free rotations: motions the meshes allow
+        _, sv, vt = np.linalg.svd(G) if G.size else (None, np.zeros(0), np.eye(int(free.sum())))
+        tol = max(G.shape) * np.finfo(float).eps * (sv.max() if sv.size else 0.0)
+        null = vt[int(np.sum(sv > tol)):]
+        fixed = np.zeros(len(rotational), bool)
+        fixed[free] = np.all(np.abs(null) <= 1e-9, axis=0)
+        return fixed
+
+
+def _kinematics(train: GearTrain, fail: Fail) -> Kinematics:
+    try:
+        return Kinematics.of_train(train)
+    except (RuntimeError, ValueError) as exc:   # what Pinocchio refuses, in one line
+        raise fail(f"Pinocchio could not build the model: {exc}", None) from None
+
+
+def train_geometry(train: GearTrain, fail: Fail) -> TrainGeometry:
+    """Build the Pinocchio model of ``train`` and check what only it can tell: mesh lines
+    tangent to their base circles and fixed in space, no joint without inertia, a regular
+    mass matrix; whether the mass matrix and gravity are constant."""
+    kin = _kinematics(train, fail)
+    nv = len(train.joints)
+    index = {n: i for i, n in enumerate(train.joint_names)}
+    rotational = np.array([j.is_rotational for j in train.joints])
+    q0 = np.zeros(nv)
+    for name, value in train.initial_position:
+        q0[index[name]] = value
+    M = kin.mass_matrix(q0)
+    Gd, Gb = mesh_rows(train, kin, q0, fail)
+    gravity = kin.gravity_force(q0)
+    constant = True
+    rng = np.random.default_rng(12345)
+    for _ in range(_CHECK_SAMPLES):
+        q = q0 + np.where(rotational, rng.uniform(-np.pi, np.pi, nv), rng.uniform(-1e-4, 1e-4, nv))
+        scale = np.abs(M).max()
+        if np.abs(kin.mass_matrix(q) - M).max() > _CONSTANT_RTOL * scale:
+            constant = False
+        if np.abs(kin.gravity_force(q) - gravity).max() > _CONSTANT_RTOL * max(1.0, np.abs(gravity).max()):
+            constant = False
+        if train.meshes:
+            turned = np.where(rotational, q, q0)      # rotations only: bearings stay put
+            Gq, _ = mesh_rows(train, kin, turned, fail, check=False)
+            if np.abs(Gq - Gd).max() > 1e-6 * np.abs(Gd).max():
+                bad = int(np.argmax(np.abs(Gq - Gd).max(axis=1)))
+                raise fail(f"mesh '{train.meshes[bad].name}': its line of action moves with the "
+                           f"configuration (a gear on a moving carrier), which is not supported",
+                           train.meshes[bad].line)
+    diag = np.diag(M)
+    for i, joint in enumerate(train.joints):
+        if diag[i] <= 0.0:
+            what = "mass" if not joint.is_rotational else "inertia about its axis"
+            raise fail(f"joint '{joint.name}': the bodies it moves have zero {what}", joint.line)
+    try:
+        Minv = np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        raise fail("the mass matrix is singular", None) from None
+    contacts = train.contacts
+    Gc = np.zeros((len(contacts), nv))
+    for i, c in enumerate(contacts):
+        for joint, coefficient in zip(c.joints, c.coefficients):
+            Gc[i, index[joint]] += coefficient
+    cam_dof = np.array([-1] * len(train.meshes) + [index[c.cam.joint] if c.cam else -1
+                                                   for c in contacts], int)
+    return TrainGeometry(train, kin, q0, M, Minv, constant, gravity,
+                         np.vstack([Gd.reshape(-1, nv), Gc]), np.vstack([Gb.reshape(-1, nv), Gc]),
+                         cam_dof)
