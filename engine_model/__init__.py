@@ -4,23 +4,30 @@
     model = em.load_model("urdf/gear_pair_backlash.urdf")
     run = em.simulate(model, t_end=0.1)
     run.v("gear1_rot"), run.mesh_force("mesh")
+
+The public API is what ``__all__`` lists (docs/model-format.md, "Python API").
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
-from .errors import (EngineModelError, ModelError, ModelWarning, NameLookupError,  # noqa: E402
+from . import gears
+from .analytic import excitation_orders, homogeneous_response, modes
+from .errors import (EngineModelError, ModelError, ModelWarning, NameLookupError,
                      ResultFileError, SolverError, TableError, UnsafePathError)
-from .loader import load_model  # noqa: E402
-from .model import GearTrain  # noqa: E402
-from .run import ContactEvents, Run  # noqa: E402
-from .simulate import simulate  # noqa: E402
-from .sweep import sweep  # noqa: E402
+from .gears import GearPair
+from .loader import load_model
+from .model import GearTrain
+from .rattle import impact_impulse, impacts, mesh_statistics, rattle_report
+from .results import load_run
+from .run import ContactEvents, Run
+from .simulate import simulate
+from .sweep import read_summary, sweep
+from .tables import PeriodicTable
+from .version import __version__
 
 
 def play(run, *args, **kwargs):
     """Show a run (Run or result file) in the live meshcat viewer on 127.0.0.1; see
-    engine_model.viewer.play."""
+    engine_model.viewer.play. (The viewer stays out of the core import path.)"""
     from .viewer import play as _play
     return _play(run, *args, **kwargs)
 
@@ -31,12 +38,20 @@ def export_html(run, path, *args, **kwargs):
     return _export(run, path, *args, **kwargs)
 
 
-def load_run(path) -> Run:
-    """Read a run written by ``Run.save`` (HDF5)."""
-    from .results import load_run as _load
-    return _load(path)
-
-
-__all__ = ["load_model", "simulate", "sweep", "load_run", "play", "export_html", "GearTrain", "Run", "ContactEvents",
-           "EngineModelError", "ModelError", "ModelWarning", "NameLookupError",
-           "ResultFileError", "SolverError", "TableError", "UnsafePathError", "__version__"]
+__all__ = [
+    # read and vary a model
+    "load_model", "GearTrain", "PeriodicTable",
+    # simulate, keep, study
+    "simulate", "Run", "ContactEvents", "load_run", "sweep", "read_summary",
+    # analysis
+    "modes", "homogeneous_response", "excitation_orders",
+    "impact_impulse", "impacts", "mesh_statistics", "rattle_report",
+    # gear geometry (ISO 21771 / ISO 6336)
+    "gears", "GearPair",
+    # viewer
+    "play", "export_html",
+    # errors
+    "EngineModelError", "ModelError", "ModelWarning", "NameLookupError",
+    "ResultFileError", "SolverError", "TableError", "UnsafePathError",
+    "__version__",
+]

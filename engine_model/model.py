@@ -181,9 +181,8 @@ class Mesh:
     def damping_rule(self) -> str:
         """What a new stiffness does to the damping (``check`` prints it)."""
         if self.damping_ratio is not None:
-            return (f"damping ratio {self.damping_ratio:g} kept when the stiffness or the "
-                    f"inertias change")
-        return "damping given: kept when the stiffness changes"
+            return "damping: the ratio is kept when the stiffness or the inertias change"
+        return "damping: given, kept when the stiffness changes"
 
     def __repr__(self) -> str:
         return (f"Mesh('{self.name}', {self.gear_a} - {self.gear_b}, k = {self.stiffness:.6g} "

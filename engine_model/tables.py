@@ -40,6 +40,11 @@ class PeriodicTable:
         """Mean of the spline over one period (exact integral of the cubic pieces)."""
         return periodic_spline_mean(self.knots, self.coefficients)
 
+    def __repr__(self) -> str:   # numpy-style: what it is and its size, not its data
+        return (f"PeriodicTable('{self.path}', {len(self.values)} points over "
+                f"{np.degrees(self.period):.6g} deg, {self.columns[1]} from "
+                f"{self.values.min():.6g} to {self.values.max():.6g}, mean {self.mean:.6g})")
+
     def __call__(self, angle: np.ndarray | float) -> np.ndarray:
         return periodic_spline_eval(self.knots, self.coefficients, np.asarray(angle, float))
 
