@@ -121,9 +121,10 @@ def _inertia(link) -> pin.Inertia:
     """Pinocchio's convertFromUrdf: the tensor turned into the link frame."""
     ixx, ixy, ixz, iyy, iyz, izz = link.inertia
     tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], float)
-    rotation = rotation_from_rpy(tuple(link.inertia_rpy))
-    return pin.Inertia(float(link.mass), np.array(link.center_of_mass, float),
-                       _product(_product(rotation, tensor), rotation.T))
+    if any(link.inertia_rpy):     # (turning by the identity is exact, so skip it)
+        rotation = rotation_from_rpy(tuple(link.inertia_rpy))
+        tensor = _product(_product(rotation, tensor), rotation.T)
+    return pin.Inertia(float(link.mass), np.array(link.center_of_mass, float), tensor)
 
 
 def _product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -163,9 +164,13 @@ class Kinematics:
         self.perm = np.zeros(len(names), int)
         self.idx_q = np.zeros(len(names), int)
         self.nq = np.zeros(len(names), int)
+        # each access to model.joints, idx_vs, ... copies the whole vector: read them once
+        ids = {name: i for i, name in enumerate(self.model.names)}
+        idx_v, idx_q, nq = (list(self.model.idx_vs), list(self.model.idx_qs),
+                            list(self.model.nqs))
         for i, name in enumerate(names):
-            joint = self.model.joints[self.model.getJointId(name)]
-            self.perm[i], self.idx_q[i], self.nq[i] = joint.idx_v, joint.idx_q, joint.nq
+            jid = ids[name]
+            self.perm[i], self.idx_q[i], self.nq[i] = idx_v[jid], idx_q[jid], nq[jid]
         self.names = names
         self.neutral = pin.neutral(self.model)
 

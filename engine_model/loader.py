@@ -33,6 +33,10 @@ TOP_LEVEL = ("mesh", "load", "drive", "initial", "gravity", "contact", "spring")
 IN_LINK = ("gear",)
 IN_JOINT = ("bearing",)
 IN_LOAD = ("harmonic",)
+# Pinocchio 4's Data holds nv x nv x nv tensors (second-order derivatives): measured
+# createData 0.17 s / 0.15 GB at 100 joints, 1.1 s / 0.6 GB at 200, 10 s / 4.2 GB at 400
+MAX_MOVING_JOINTS = 200
+_ZERO = (0.0, 0.0, 0.0)
 SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic")
 LOAD_COLUMNS = ("angle_deg", "torque_Nm")
 CAM_COLUMNS = ("angle_deg", "lift_m")
@@ -159,10 +163,10 @@ class _Reader:
                default: str | None = None) -> tuple[float, float, float]:
         raw = self.text(element, key, what, default)
         try:
-            parts = tuple(float(p) for p in raw.split())
+            parts = tuple(map(float, raw.split()))
         except ValueError:
             parts = ()
-        if len(parts) != 3 or not all(math.isfinite(p) for p in parts):
+        if len(parts) != 3 or not all(map(math.isfinite, parts)):
             raise self.fail(f"{what}: {key} must be three numbers, got '{raw}'", element)
         return parts  # type: ignore[return-value]
 
@@ -339,6 +343,11 @@ class _Reader:
                 joints.append(joint)
         if not joints:
             raise self.fail("the model has no moving joints", root)
+        if len(joints) > MAX_MOVING_JOINTS:
+            raise self.fail(f"the model has {len(joints)} moving joints; engine_model takes at "
+                            f"most {MAX_MOVING_JOINTS}: Pinocchio's workspace grows as the cube "
+                            f"of their number (200: 0.6 GB, 400: 4.2 GB). Links on fixed joints "
+                            f"have no limit", root)
         roots = [name for name in links if name not in parent_of]
         if len(roots) != 1:
             raise self.fail("the links form no tree: every link but one (the root) needs a "
@@ -372,9 +381,9 @@ class _Reader:
         """The (xyz, rpy) of an element's <origin> (zeros without one)."""
         origin = element.find("origin")
         if origin is None:
-            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-        return tuple(self.vector(origin, key, f"{what}: origin", default="0 0 0")
-                     for key in ("xyz", "rpy"))
+            return _ZERO, _ZERO
+        return tuple(self.vector(origin, key, f"{what}: origin") if key in origin.attrib
+                     else _ZERO for key in ("xyz", "rpy"))
 
     def read_gears(self, links) -> list[Gear]:
         gears = []

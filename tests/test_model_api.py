@@ -200,6 +200,22 @@ def test_loading_is_linear_in_the_number_of_links(tree):
     assert ratio < 8.0, f"4 x the links took {ratio:.1f} x as long"
 
 
+def test_too_many_moving_joints_is_refused_with_the_measured_limit(tree):
+    """Pinocchio's Data grows as nv^3 (measured in loader.py): past 200 moving joints the
+    model is refused in one line before Pinocchio allocates anything."""
+    links = "".join(f'<link name="s{i}"><inertial><mass value="1"/><inertia ixx="1e-3" '
+                    f'iyy="1e-3" izz="1e-3"/></inertial></link><joint name="j{i}" '
+                    f'type="continuous"><parent link="{"world" if i == 0 else f"s{i - 1}"}"/>'
+                    f'<child link="s{i}"/><axis xyz="0 0 1"/></joint>\n' for i in range(201))
+    path = tree.write("shafts.urdf", '<?xml version="1.0"?>\n<robot name="shafts">\n'
+                      f'<link name="world"/>\n{links}</robot>\n')
+    code, out, err = check(path)
+    assert (code, err) == (2, f"engine-model: error: {path}:2: the model has 201 moving "
+                              "joints; engine_model takes at most 200: Pinocchio's workspace "
+                              "grows as the cube of their number (200: 0.6 GB, 400: 4.2 GB). "
+                              "Links on fixed joints have no limit\n")
+
+
 # --- 2. with_mesh checks as the loader checks, with its messages ----------------------
 @pytest.mark.parametrize("changes, old, new", [
     (dict(backlash=-1e-4), 'backlash="0.00015"', 'backlash="-0.0001"'),
