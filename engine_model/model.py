@@ -364,7 +364,10 @@ class GearTrain:
         return self.replace(loads=())
 
     def with_load_phase(self, load: str, phase_deg: float) -> "GearTrain":
+        """The same train with load ``load``'s curve moved by ``phase_deg`` (checked as the
+        file's ``phase`` is)."""
         self.load(load)
+        phase_deg = check_number(f"load '{load}'", "phase", phase_deg, "deg")
         return self.replace(loads=tuple(l.with_phase(phase_deg) if l.name == load else l
                                         for l in self.loads))
 
@@ -380,8 +383,8 @@ class GearTrain:
         if drive.speed == 0:
             raise EngineModelError(f"model '{self.name}': the drive's speed is 0 rad/s, so "
                                    f"it cannot be rescaled")
-        if not speed_rpm > 0:
-            raise EngineModelError(f"speed must be > 0 rpm, got {speed_rpm}")
+        if not (speed_rpm > 0 and np.isfinite(speed_rpm)):
+            raise EngineModelError(f"speed must be > 0 rpm and finite, got {speed_rpm}")
         new = np.sign(drive.speed) * speed_rpm * 2 * np.pi / 60
         ratio = new / drive.speed
         files = dict(self.referenced_files)

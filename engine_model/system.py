@@ -1,10 +1,9 @@
 """From a GearTrain description to the flat arrays the right-hand side works on.
 
 Pinocchio supplies the mass matrix (CRBA), the generalized gravity and the line-of-action
-Jacobian of every mesh, so that any layout (two planes, compound idlers, bearings in x and
-y) is handled by one piece of code and no gear equation is written by hand. Joints are always
-looked up by name: Pinocchio's URDF parser orders sibling joints alphabetically, and a
-``continuous`` joint has two coordinates (cos, sin) but one velocity.
+Jacobian of every mesh (engine_model/kinematics.py), so that any layout (two planes,
+compound idlers, bearings in x and y) is handled by one piece of code and no gear equation
+is written by hand.
 
 Contact elements: the tooth meshes (rows from Pinocchio's line-of-action Jacobians, one row
 per flank) followed by the joint-space contacts (rows from their coefficients, plus an
@@ -17,13 +16,12 @@ with every mesh), so micrometre deflections are not lost on angles that grow by 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from .contact import LAW_CODES
 from .errors import ModelError
-from .kinematics import (Fail, Kinematics, BodyTree, pinocchio_configuration,  # noqa: F401
+from .kinematics import (BodyTree, Fail, Kinematics, pinocchio_configuration,  # noqa: F401
                          rotation_joint, train_geometry)
 from .model import GearTrain
 

@@ -240,6 +240,18 @@ def test_with_mesh_refuses_what_the_file_refuses_with_the_same_message(tree, cha
     assert str(info.value) == expected            # no file: the value came from Python
 
 
+def test_other_variants_check_their_values_as_the_file_does(tree):
+    model = em.load_model(URDF / PAIR_FILE)
+    with pytest.raises(ModelError) as info:
+        model.with_load_phase("T1", float("inf"))
+    assert info.value.detail == loader_message(
+        tree, 'scale="1"/>', 'scale="1" phase="inf"/>').replace("'inf'", "inf")
+    driven = em.load_model(URDF / "kahraman_singh_pair.urdf")
+    for bad in (0.0, -100.0, float("inf"), float("nan")):
+        with pytest.raises(em.EngineModelError, match="speed must be > 0 rpm and finite"):
+            driven.with_speed(bad)
+
+
 def test_with_mesh_misspelling_gets_did_you_mean():
     model = em.load_model(URDF / PAIR_FILE)
     with pytest.raises(ModelError, match=r"^mesh 'mesh': unknown attribute 'backlsh'; did you "
