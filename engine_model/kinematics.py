@@ -22,6 +22,7 @@ from typing import Callable
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
 
 from .gears import GearPair
 from .model import BodyTree, GearTrain, Joint, Mesh, damping_from_ratio
@@ -50,7 +51,9 @@ def rotation_from_rpy(rpy: tuple[float, float, float]) -> np.ndarray:
     z = math.cos(phi) * math.cos(the) * math.sin(psi) - math.sin(phi) * math.sin(the) * math.cos(psi)
     w = math.cos(phi) * math.cos(the) * math.cos(psi) + math.sin(phi) * math.sin(the) * math.sin(psi)
     s = math.sqrt(x * x + y * y + z * z + w * w)
-    return pin.Quaternion(w / s, x / s, y / s, z / s).matrix()
+    matrix = pin.Quaternion(w / s, x / s, y / s, z / s).matrix()
+    matrix.setflags(write=False)          # shared by the cache
+    return matrix
 
 
 def _placement(joint: Joint) -> pin.SE3:
@@ -474,10 +477,9 @@ class TrainGeometry:
             return np.zeros(len(rotational), bool)
         plain = self.cam_dof < 0
         G = np.vstack([self.jacobian[plain], self.jacobian_back[plain]])[:, free]
-        # the null space of G over the free rotations: motions the meshes allow
-        _, sv, vt = np.linalg.svd(G) if G.size else (None, np.zeros(0), np.eye(int(free.sum())))
-        tol = max(G.shape) * np.finfo(float).eps * (sv.max() if sv.size else 0.0)
-        null = vt[int(np.sum(sv > tol)):]
+        # the null space of G over the free rotations: the motions the meshes allow
+        null = scipy.linalg.null_space(G) if G.shape[0] else np.eye(int(free.sum()))
+        null = null.T
         fixed = np.zeros(len(rotational), bool)
         fixed[free] = np.all(np.abs(null) <= 1e-9, axis=0)
         return fixed
@@ -540,3 +542,21 @@ def train_geometry(train: GearTrain, fail: Fail) -> TrainGeometry:
     return TrainGeometry(train, kin, q0, M, Minv, constant, gravity,
                          np.vstack([Gd.reshape(-1, nv), Gc]), np.vstack([Gb.reshape(-1, nv), Gc]),
                          cam_dof)
+
+
+def with_nominal_initial(train: GearTrain, geometry: TrainGeometry) -> GearTrain:
+    """``train`` with the joints whose speed the drives fix (through the meshes) and that
+    the file gives no initial velocity starting at that nominal speed, not at rest."""
+    fixed = geometry.speeds_fixed_by_drives()
+    given = {name for name, _ in train.initial_velocity}
+    missing = [i for i, j in enumerate(train.joints) if fixed[i] and j.name not in given]
+    if not missing:
+        return train
+    index = {n: i for i, n in enumerate(train.joint_names)}
+    v0 = np.zeros(len(train.joints))
+    for name, value in train.initial_velocity:
+        v0[index[name]] = value
+    omega = geometry.nominal_speeds(v0)
+    names = tuple(train.joints[i].name for i in missing)
+    return train.replace(initial_velocity=train.initial_velocity + tuple(
+        (train.joints[i].name, float(omega[i])) for i in missing), nominal_initial=names)

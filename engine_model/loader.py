@@ -1,8 +1,11 @@
 """Read a model file: URDF for the bodies and joints, our namespace for the gear-train data.
 
-The file is parsed once with defusedxml (line numbers kept for messages), checked element by
-element, and its URDF part handed to Pinocchio as the same text. Every check raises a
-ModelError that names the file, the line and the element.
+The file is parsed once with defusedxml (line numbers kept for messages) and checked element
+by element (engine_model/elements.py reads the attributes); the URDF part becomes a
+BodyTree from which engine_model/kinematics.py builds the Pinocchio model (Pinocchio's own
+URDF parser is not used: it needs <limit> on every prismatic joint and is quadratic in the
+number of links). Every check raises a ModelError that names the file, the line and the
+element.
 """
 from __future__ import annotations
 
@@ -10,17 +13,16 @@ import difflib
 import hashlib
 import math
 import os
-import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .attributes import (ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_direction,
-                         check_law, check_number, one_damping, unknown_attribute)
-from .errors import ModelError, ModelWarning
-from .kinematics import resolve_meshes, train_geometry
+from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, one_damping
+from .elements import ElementReader, local_name
+from .errors import ModelError
+from .kinematics import resolve_meshes, train_geometry, with_nominal_initial
 from .model import (Bearing, BodyTree, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
                     Link, Load, Mesh, Spring)
 from .paths import resolve_reference
@@ -84,91 +86,11 @@ class SpeedTables:
         return reference, table, hashlib.sha256(real.read_bytes()).hexdigest()
 
 
-def with_nominal_initial(train: GearTrain, geometry) -> GearTrain:
-    """``train`` with the joints whose speed the drives fix (through the meshes) and that
-    the file gives no initial velocity starting at that nominal speed, not at rest."""
-    fixed = geometry.speeds_fixed_by_drives()
-    given = {name for name, _ in train.initial_velocity}
-    missing = [i for i, j in enumerate(train.joints) if fixed[i] and j.name not in given]
-    if not missing:
-        return train
-    index = {n: i for i, n in enumerate(train.joint_names)}
-    v0 = np.zeros(len(train.joints))
-    for name, value in train.initial_velocity:
-        v0[index[name]] = value
-    omega = geometry.nominal_speeds(v0)
-    names = tuple(train.joints[i].name for i in missing)
-    return train.replace(initial_velocity=train.initial_velocity + tuple(
-        (train.joints[i].name, float(omega[i])) for i in missing), nominal_initial=names)
-
-
-def _local(tag: str) -> tuple[str | None, str]:
-    if tag.startswith("{"):
-        ns, name = tag[1:].split("}", 1)
-        return ns, name
-    return None, tag
-
-
-class _Reader:
+class _Reader(ElementReader):
     def __init__(self, path: Path, allow_outside: bool):
         self.path, self.allow_outside = path, allow_outside
         self.shown = str(path)
         self.files: list[tuple[str, str]] = []
-
-    # --- helpers -----------------------------------------------------------------------
-    def fail(self, message: str, element: ET.Element | None = None) -> ModelError:
-        return ModelError(message, self.shown, self.doc.line(element) if element is not None
-                          else None)
-
-    def warn(self, message: str, element: ET.Element | None = None) -> None:
-        line = self.doc.line(element) if element is not None else None
-        where = f"{self.shown}:{line}: " if line else f"{self.shown}: "
-        warnings.warn(where + message, ModelWarning, stacklevel=3)
-
-    def label(self, kind: str, element: ET.Element) -> str:
-        for key in ("name", "joint", "link"):
-            if key in element.attrib:
-                return f"{kind} '{element.attrib[key]}'"
-        return kind
-
-    def check_attributes(self, kind: str, element: ET.Element, what: str) -> None:
-        if what == kind:
-            what = self.label(kind, element)
-        for key in element.attrib:
-            if key not in ATTRIBUTES[kind]:
-                raise self.fail(unknown_attribute(what, key, ATTRIBUTES[kind]).detail, element)
-
-    def text(self, element: ET.Element, key: str, what: str, default: str | None = None) -> str:
-        value = element.attrib.get(key)
-        if value is None:
-            if default is not None:
-                return default
-            raise self.fail(f"{what}: missing attribute '{key}'", element)
-        return value.strip()
-
-    def number(self, element: ET.Element, key: str, what: str, unit: str,
-               minimum: float | None = None, strictly: bool = False,
-               default: float | None = None) -> float:
-        raw = element.attrib.get(key)
-        if raw is None:
-            if default is not None:
-                return default
-            raise self.fail(f"{what}: missing attribute '{key}'", element)
-        try:
-            return check_number(what, key, raw, unit, minimum, strictly, raw=raw)
-        except ModelError as exc:
-            raise self.fail(exc.detail, element) from None
-
-    def vector(self, element: ET.Element, key: str, what: str,
-               default: str | None = None) -> tuple[float, float, float]:
-        raw = self.text(element, key, what, default)
-        try:
-            parts = tuple(map(float, raw.split()))
-        except ValueError:
-            parts = ()
-        if len(parts) != 3 or not all(map(math.isfinite, parts)):
-            raise self.fail(f"{what}: {key} must be three numbers, got '{raw}'", element)
-        return parts  # type: ignore[return-value]
 
     def table(self, element: ET.Element, what: str, columns: tuple[str, str],
               key: str = "file") -> PeriodicTable:
@@ -198,7 +120,7 @@ class _Reader:
             raise ModelError("model file is not UTF-8 text", self.shown) from None
         self.doc: XmlDocument = parse_xml(text, self.shown)
         root = self.doc.root
-        if _local(root.tag)[1] != "robot" or _local(root.tag)[0] is not None:
+        if local_name(root.tag)[1] != "robot" or local_name(root.tag)[0] is not None:
             raise self.fail(f"the root element must be <robot> (URDF), got <{root.tag}>", root)
         self.check_namespaces(root)
         links, joints = self.read_urdf(root)
@@ -206,7 +128,7 @@ class _Reader:
         bearings = self.read_bearings(joints)
         elements = {kind: [] for kind in TOP_LEVEL}
         for child in root:
-            ns, name = _local(child.tag)
+            ns, name = local_name(child.tag)
             if ns == NAMESPACE:
                 if name not in TOP_LEVEL:
                     place = ("inside <link>" if name in IN_LINK else "inside <joint>"
@@ -251,12 +173,9 @@ class _Reader:
         train = resolve_meshes(train, self.fail_for_line)
         return with_nominal_initial(train, train_geometry(train, self.fail_for_line))
 
-    def fail_for_line(self, message: str, line: int | None) -> ModelError:
-        return ModelError(message, self.shown, line)
-
     def check_namespaces(self, root: ET.Element) -> None:
         for element in root.iter():
-            ns, name = _local(element.tag)
+            ns, name = local_name(element.tag)
             if ns is None or ns == NAMESPACE:
                 if ns == NAMESPACE and name not in ATTRIBUTES:
                     near = difflib.get_close_matches(name, list(ATTRIBUTES), n=1)
@@ -388,9 +307,9 @@ class _Reader:
     def read_gears(self, links) -> list[Gear]:
         gears = []
         for name, (element, mass, inertia) in links.items():
-            found = [c for c in element if _local(c.tag) == (NAMESPACE, "gear")]
+            found = [c for c in element if local_name(c.tag) == (NAMESPACE, "gear")]
             for child in element:
-                ns, tag = _local(child.tag)
+                ns, tag = local_name(child.tag)
                 if ns == NAMESPACE and tag != "gear":
                     raise self.fail(f"<em:{tag}> does not belong inside <link>", child)
             if len(found) > 1:
@@ -427,19 +346,13 @@ class _Reader:
                 self.number(g, "profile_shift", what, "", default=0.0), helix))
         return gears
 
-    def optional(self, element, key, what, unit, positive=True) -> float | None:
-        if key not in element.attrib:
-            return None
-        return self.number(element, key, what, unit, minimum=0.0 if positive else None,
-                           strictly=positive)
-
     def read_bearings(self, joints: list[Joint]) -> list[Bearing]:
         by_name = {j.name: j for j in joints}
         bearings = []
         for name, element in self.joint_elements.items():
-            found = [c for c in element if _local(c.tag) == (NAMESPACE, "bearing")]
+            found = [c for c in element if local_name(c.tag) == (NAMESPACE, "bearing")]
             for child in element:
-                ns, tag = _local(child.tag)
+                ns, tag = local_name(child.tag)
                 if ns == NAMESPACE and tag != "bearing":
                     raise self.fail(f"<em:{tag}> does not belong inside <joint>", child)
             if len(found) > 1:
@@ -526,21 +439,6 @@ class _Reader:
                 variation_source))
         return meshes
 
-    def law(self, element, what) -> str:
-        try:
-            return check_law(what, self.text(element, "law", what, default="thesis"))
-        except ModelError as exc:
-            raise self.fail(exc.detail, element) from None
-
-    def direction(self, element, key, what, allow_auto=False):
-        raw = self.text(element, key, what)
-        if allow_auto and raw == "auto":
-            return None
-        try:
-            return check_direction(what, key, raw.split(), raw=raw)
-        except ModelError as exc:
-            raise self.fail(exc.detail, element) from None
-
     def read_contacts(self, elements, joints: dict[str, Joint], taken: set[str]):
         contacts = []
         for element in elements:
@@ -623,10 +521,10 @@ class _Reader:
             joint = self.text(element, "joint", what)
             if joint not in joints:
                 raise self.fail(f"{what}: no joint named '{joint}'", element)
-            harmonics = [c for c in element if _local(c.tag) == (NAMESPACE, "harmonic")]
+            harmonics = [c for c in element if local_name(c.tag) == (NAMESPACE, "harmonic")]
             for child in element:
-                if _local(child.tag) != (NAMESPACE, "harmonic"):
-                    raise self.fail(f"{what}: unexpected <{_local(child.tag)[1]}> inside "
+                if local_name(child.tag) != (NAMESPACE, "harmonic"):
+                    raise self.fail(f"{what}: unexpected <{local_name(child.tag)[1]}> inside "
                                     f"<em:load>", child)
             given = [k for k in ("torque", "file", "mean") if k in element.attrib]
             if harmonics and "mean" not in given:
