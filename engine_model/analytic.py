@@ -188,11 +188,11 @@ def excitation_orders(model: GearTrain) -> list[tuple[str, float]]:
         raise EngineModelError(f"model '{model.name}': a Campbell diagram needs an <em:drive>")
     ref = abs(sys.omega_nominal[sys.drive_dof[0]])
     ratio = {name: abs(w) / ref for name, w in zip(sys.joint_names, sys.omega_nominal)}
-    from .system import _rotation_joint
+    from .kinematics import rotation_joint
     gears = {g.link: g for g in model.gears}
     orders = []
     for mesh in model.meshes:
-        joint = _rotation_joint(model, mesh.gear_a)
+        joint = rotation_joint(model, mesh.gear_a)
         orders.append((f"mesh {mesh.name} (tooth)", gears[mesh.gear_a].teeth * ratio[joint]))
     for load in model.loads:
         if load.kind == "table":

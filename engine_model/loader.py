@@ -2,7 +2,8 @@
 
 The file is parsed once with defusedxml (line numbers kept for messages) and checked element
 by element (engine_model/elements.py reads the attributes); the URDF part becomes a
-BodyTree from which engine_model/kinematics.py builds the Pinocchio model (Pinocchio's own
+BodyTree from which engine_model/kinematics.py builds the Pinocchio model (and
+engine_model/geometry.py the mesh geometry) (Pinocchio's own
 URDF parser is not used: it needs <limit> on every prismatic joint and is quadratic in the
 number of links). Every check raises a ModelError that names the file, the line and the
 element.
@@ -22,7 +23,7 @@ import numpy as np
 from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, one_damping
 from .elements import ElementReader, local_name
 from .errors import ModelError
-from .kinematics import resolve_meshes, train_geometry, with_nominal_initial
+from .geometry import resolve_meshes, train_geometry, with_nominal_initial
 from .model import (Bearing, BodyTree, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
                     Link, Load, Mesh, Spring)
 from .paths import resolve_reference

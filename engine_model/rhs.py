@@ -15,7 +15,8 @@ from bisect import bisect_right
 import numpy as np
 
 from .contact import mesh_dissipated_power, mesh_force, select_flank, spring_force
-from .system import System, _Kinematics
+from .kinematics import Kinematics
+from .system import System
 from .tables import periodic_spline_eval, periodic_spline_slope
 
 
@@ -163,7 +164,7 @@ class RightHandSide:
     def __init__(self, sys: System, state: np.ndarray):
         self.sys = sys
         self.nfev = 0
-        self._kin = None if sys.constant_mass else _Kinematics.from_system(sys)
+        self._kin = None if sys.constant_mass else Kinematics.from_system(sys)
         self._tables = [(_ScalarTable(sys.load_knots[l], sys.load_coefficients[l])
                          if sys.load_kind[l] == 1 else None) for l in range(len(sys.load_names))]
         self._drive_tables = [_ScalarTable(k, c) if k is not None else None

@@ -1,7 +1,7 @@
 """From a GearTrain description to the flat arrays the right-hand side works on.
 
 Pinocchio supplies the mass matrix (CRBA), the generalized gravity and the line-of-action
-Jacobian of every mesh (engine_model/kinematics.py), so that any layout (two planes,
+Jacobian of every mesh (engine_model/kinematics.py, geometry.py), so that any layout (two planes,
 compound idlers, bearings in x and y) is handled by one piece of code and no gear equation
 is written by hand.
 
@@ -21,12 +21,9 @@ import numpy as np
 
 from .contact import LAW_CODES
 from .errors import ModelError
-from .kinematics import (BodyTree, Fail, Kinematics, pinocchio_configuration,  # noqa: F401
-                         rotation_joint, train_geometry)
+from .geometry import Fail, train_geometry
+from .kinematics import BodyTree, pinocchio_configuration, rotation_joint  # noqa: F401
 from .model import GearTrain
-
-# Names other modules still import from here (rhs.py, analytic.py); kinematics.py has them.
-_Kinematics, _rotation_joint = Kinematics, rotation_joint
 
 
 @dataclass(frozen=True, eq=False)

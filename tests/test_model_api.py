@@ -407,11 +407,12 @@ def _imports(path: Path):
 
 
 LAYERS = {"errors": -1, "attributes": 0, "tables": 0, "gears": 0, "paths": 0, "xmlsafe": 0,
-          "contact": 0, "elements": 1, "model": 1, "kinematics": 2, "loader": 3, "system": 4}
+          "contact": 0, "elements": 1, "model": 1, "kinematics": 2, "geometry": 3, "loader": 4,
+          "system": 5}
 
 
-@pytest.mark.parametrize("module", ["model", "attributes", "elements", "kinematics", "loader",
-                                    "system"])
+@pytest.mark.parametrize("module", ["model", "attributes", "elements", "kinematics", "geometry",
+                                    "loader", "system"])
 def test_description_and_reader_import_only_downward_at_module_level(module):
     for target, names, inner in _imports(PACKAGE / f"{module}.py"):
         assert not inner, f"{module} imports .{target} inside a function"
