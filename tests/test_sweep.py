@@ -319,18 +319,21 @@ def test_speed_sweep_over_engine_cycles(tree, tmp_path):
     assert "impulse_speed_phase.png" in names and len(names) == 4
 
 
-def test_local_workers_run_one_blas_thread_unless_the_user_chose():
+def test_local_workers_run_one_blas_thread_unless_the_user_chose(tmp_path, monkeypatch):
     """Two workers with a BLAS thread per core each fight over the cores (a case's output
     assembly ran 4x slower): local workers get OPENBLAS/OMP/MKL_NUM_THREADS=1 where the user
-    set nothing, and the driver's own environment is left as it was."""
-    from engine_model.sweep import THREAD_ENV, _LocalBackend
+    set nothing (the trace hook writes what the worker saw), and the driver's own
+    environment is left as it was."""
+    from engine_model.sweep import THREAD_ENV
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")          # the user's choice is kept
     before = {k: os.environ.get(k) for k in THREAD_ENV}
-    backend = _LocalBackend(1)
-    try:
-        seen = {k: backend.pool.submit(os.getenv, k).result(timeout=60) for k in THREAD_ENV}
-    finally:
-        backend.close()
+    trace = tmp_path / "trace"
+    monkeypatch.setenv(TRACE_ENV, str(trace))
+    sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "blas", workers=1, t_end=0.002)
+    seen = dict(item.split("=") for item in trace_lines(trace)[0][5].split(","))
     assert seen == {k: before[k] or "1" for k in THREAD_ENV}
+    assert seen["MKL_NUM_THREADS"] == "3" and seen["OMP_NUM_THREADS"] == "1"
     assert {k: os.environ.get(k) for k in THREAD_ENV} == before
 
 
