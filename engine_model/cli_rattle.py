@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from pathlib import Path
 
 import click
@@ -94,7 +95,8 @@ def sweep(model, phases, speed, t_end, cycles, settle, window, out, workers, sch
           max_step, backend, record, progress, allow_outside) -> None:
     """Simulate MODEL over a grid of load phases (and engine speeds) into OUT, and summarise
     the impact impulse of each case (OUT/summary.parquet, .csv). Re-running resumes."""
-    from .sweep import parse_phase_option, parse_values
+    from .sweep import (AllCasesFailed, SweepInterrupted, SweepWarning, parse_phase_option,
+                        parse_values)
     from .sweep import sweep as run_sweep
     grid = {}
     for text in phases:
@@ -107,14 +109,25 @@ def sweep(model, phases, speed, t_end, cycles, settle, window, out, workers, sch
                                    max_step=max_step, backend=backend,
                                    record=record).items() if v is not None}
     started = time.perf_counter()
-    df = run_sweep(model, grid, speeds, t_end=t_end, cycles=cycles, settle=settle,
-                   window=parse_window(window), out=out, workers=workers, scheduler=scheduler,
-                   case_timeout=case_timeout, max_retries=max_retries,
-                   retry_failed=retry_failed, arct=arct, v_min=v_min, f_min=f_min,
-                   solver=solver, progress=progress, allow_outside=allow_outside)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SweepWarning)     # said below, as an error
+        try:
+            df = run_sweep(model, grid, speeds, t_end=t_end, cycles=cycles, settle=settle,
+                           window=parse_window(window), out=out, workers=workers,
+                           scheduler=scheduler, case_timeout=case_timeout,
+                           max_retries=max_retries, retry_failed=retry_failed, arct=arct,
+                           v_min=v_min, f_min=f_min, solver=solver, progress=progress,
+                           allow_outside=allow_outside)
+        except SweepInterrupted as exc:
+            click.echo(f"engine-model: {exc}", err=True)
+            raise SystemExit(143 if exc.how.startswith("terminated") else 130) from None
     click.echo(summary_table(df))
     click.echo(f"{len(df)} cases in {time.perf_counter() - started:.1f} s; wrote "
                f"{Path(out) / 'summary.parquet'} and summary.csv")
+    if len(df) and not (df["status"] == "ok").any():
+        first = df.iloc[0]
+        raise AllCasesFailed(f"all {len(df)} cases failed (first: {first['status']}: "
+                         f"{first['message']}); see {Path(out) / 'summary.csv'}")
 
 
 def summary_table(df) -> str:

@@ -2,6 +2,7 @@
 stacked bars, a speed x phase map, and the mesh forces of two cases (thesis Figs 3.17-3.18)."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -59,7 +60,14 @@ def plot_sweep(directory: str | Path, out_dir: str | Path | None = None,
     meshes = manifest.get("meshes") or [c.removeprefix("impulse_") for c in df.columns
                                         if c.startswith("impulse_") and c != "impulse_total"]
     out = Path(out_dir) if out_dir else directory / "plots"
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise EngineModelError(f"cannot create '{out}': {exc.strerror} (give -o FOLDER "
+                               f"for the plots)") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise EngineModelError(f"cannot write into '{out}': permission denied (give -o "
+                               f"FOLDER for the plots)")
     plt = pyplot()
     ok = df[df["status"] == "ok"].copy()
     if ok.empty:

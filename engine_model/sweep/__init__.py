@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from .backends import DaskBackend, LocalBackend, kill_grace, single_threaded_environment
 from .casefile import read_case_meta
-from .driver import SweepInterrupted, SweepWarning, sweep
+from .driver import AllCasesFailed, SweepInterrupted, SweepWarning, sweep
 from .plan import (CASE_FORMAT_VERSION, ENGINE_CYCLE, MANIFEST_FORMAT, MANIFEST_VERSION,
                    RETRYABLE, SOLVER_KEYS, STATUSES, Case, SweepError, SweepPlan, case_id,
                    case_model, parse_phase_option, parse_values, plan_sweep)
@@ -34,7 +34,7 @@ from .worker import (FAIL_ENV, HANG_ENV, THREAD_ENV, TRACE_ENV, InputsChanged, c
 __all__ = ["sweep", "plan_sweep", "read_summary", "read_case_meta", "parse_values",
            "parse_phase_option", "run_case", "case_metrics", "case_id", "case_model", "Case",
            "SweepPlan", "Store", "LocalBackend", "DaskBackend", "SweepError",
-           "SweepInterrupted", "SweepWarning", "InputsChanged", "kill_grace",
+           "SweepInterrupted", "SweepWarning", "AllCasesFailed", "InputsChanged", "kill_grace",
            "single_threaded_environment", "FAIL_ENV", "HANG_ENV", "TRACE_ENV", "THREAD_ENV",
            "STATUSES", "RETRYABLE", "SOLVER_KEYS", "MANIFEST_FORMAT", "MANIFEST_VERSION",
            "CASE_FORMAT_VERSION", "ENGINE_CYCLE", "SUMMARY_METADATA_KEY"]

@@ -29,6 +29,12 @@ class SweepWarning(UserWarning):
     """A sweep that ran to its end without one successful case."""
 
 
+class AllCasesFailed(SweepError):
+    """The command's error when no case of a sweep succeeded (exit code 1: the input was
+    fine, the runs were not)."""
+    exit_code = 1
+
+
 class SweepInterrupted(KeyboardInterrupt):
     """Ctrl-C or SIGTERM stopped a sweep; the finished cases and the summary are kept."""
 
