@@ -214,11 +214,13 @@ def test_failing_cases_are_recorded_and_the_rest_go_on(tmp_path, monkeypatch):
 
 
 def test_case_time_limit(tmp_path):
+    """A 1 s run (about 0.5 s of wall time) under a 0.3 s limit stops in its solver; the
+    long-run, Dask and hung-worker limits are in test_sweep_faults.py."""
     t0 = time.perf_counter()
     df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1, t_end=1.0,
                case_timeout=0.3)
     assert df["status"][0] == "timeout"
-    assert df["message"][0] == "case exceeded its time limit of 0.3 s"
+    assert df["message"][0].startswith("case exceeded its time limit of 0.3 s (stopped at t = ")
     assert time.perf_counter() - t0 < 20
 
 
@@ -288,8 +290,10 @@ def test_killed_worker_is_retried_once(tmp_path, monkeypatch):
     assert (df["status"] == "ok").all() and df["case_id"].is_unique and len(df) == 5
     starts = [x[1] for x in trace_lines(trace) if x[0] == "start"]
     assert starts.count(killed["case"]) == 2
-    row = df.set_index("case_id").loc[killed["case"]]
-    assert row["attempts"] == 2
+    rows = df.set_index("case_id")
+    assert rows.loc[killed["case"], "attempts"] == 2
+    # attempts count computations: a case queued behind the killed one did not start
+    assert (rows.drop(killed["case"])["attempts"] == 1).all()
     # cases in flight when the pool broke may rerun, but none is stored twice
     assert all(starts.count(c) <= 2 for c in df["case_id"])
     assert len(list((tmp_path / "w" / "cases").glob("*.h5"))) == 5

@@ -125,7 +125,7 @@ def test_a_worker_hung_outside_the_solver_is_killed_and_replaced(tmp_path, monke
     killed_after = float(message[len(prefix):-3])
     grace = kill_grace(limit)
     # the driver looks every 0.5 s
-    assert limit + grace < killed_after < limit + grace + 1.0
+    assert limit + grace <= killed_after <= limit + grace + 1.0   # rounded to 0.1 s
     pids = {line[2] for line in trace_lines(trace) if line[0] == "start"}
     assert len(pids) == 2                        # the second case ran in a new worker
     assert took < limit + grace + 30.0

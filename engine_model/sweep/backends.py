@@ -17,6 +17,9 @@ from .plan import SweepError, one_line
 from .worker import THREAD_ENV, run_case, serve, timeout_message
 
 
+WARM_UP_LIMIT = 300.0   # s a worker may take for its first compiled run (numba compiling)
+
+
 def kill_grace(case_timeout: float) -> float:
     """s beyond a case's time limit before its worker is stopped from outside: the solver
     stops itself at the limit, then builds the partial run's outputs (a few seconds at
@@ -42,6 +45,8 @@ class _Slot:
     conn: object
     jobs: deque = field(default_factory=deque)   # the first is running (once started)
     started: float | None = None                 # time.monotonic() of its start
+    warming: bool = False                        # inside worker.warm_up
+    startup: float = 0.0                         # s its warm_up took (not in the limit)
 
 
 class LocalBackend:
@@ -114,14 +119,19 @@ class LocalBackend:
             if slot.conn in ready or slot.process.sentinel in ready:
                 try:
                     while slot.conn.poll():
-                        kind, payload = slot.conn.recv()
+                        message = slot.conn.recv()
+                        kind = message[0]
                         if kind == "start":
-                            slot.started = time.monotonic()
+                            slot.started, slot.startup = time.monotonic(), 0.0
                             self.failed_starts = 0
                             events.append(("start", slot.jobs[0]))
+                        elif kind == "warming":
+                            slot.warming = True
+                        elif kind == "warmed":
+                            slot.warming, slot.startup = False, message[1]
                         else:
                             slot.started = None
-                            events.append(("done", slot.jobs.popleft(), payload))
+                            events.append(("done", slot.jobs.popleft(), message[1]))
                 except (EOFError, OSError):
                     dead = True
                 dead = dead or not slot.process.is_alive()
@@ -130,8 +140,9 @@ class LocalBackend:
                 self._replace(i, events, ("crashed", f"the worker process died running this "
                                                      f"case (exit code {code})"))
             elif (self.case_timeout is not None and slot.started is not None
-                  and time.monotonic() - slot.started
-                  > self.case_timeout + kill_grace(self.case_timeout)):
+                  and time.monotonic() - slot.started > self.case_timeout
+                  + kill_grace(self.case_timeout)
+                  + (WARM_UP_LIMIT if slot.warming else slot.startup)):
                 took = time.monotonic() - slot.started
                 self._replace(i, events, ("timeout", timeout_message(
                     self.case_timeout, f"its worker process was killed after {took:.1f} s")))
@@ -163,8 +174,8 @@ class DaskBackend:
     need engine_model installed and the model files at the same paths); results come back
     to this process, which writes them. A case's time limit is kept by the solver itself
     (simulate's time_limit); a case that does not answer within twice its limit plus
-    2 kill_grace + 30 s (it may wait behind one case on its worker) is given up as a
-    timeout, but Dask cannot stop the thread that runs it."""
+    2 kill_grace + WARM_UP_LIMIT + 30 s (it may wait behind one case on its worker) is
+    given up as a timeout, but Dask cannot stop the thread that runs it."""
 
     name = "dask"
 
@@ -208,7 +219,8 @@ class DaskBackend:
                 kind = "crashed" if "KilledWorker" in type(exc).__name__ else "error"
                 events.append((kind, job, one_line(exc)))
         if self.case_timeout is not None:
-            limit = 2 * (self.case_timeout + kill_grace(self.case_timeout)) + 30.0
+            limit = (2 * (self.case_timeout + kill_grace(self.case_timeout)) + WARM_UP_LIMIT
+                     + 30.0)
             now = time.monotonic()
             for future, (job, t0) in list(self.futures.items()):
                 if now - t0 > limit:

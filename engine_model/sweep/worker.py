@@ -135,15 +135,38 @@ def check_inputs(model, job: dict) -> None:
                             f"started")
 
 
+_WARM = False          # the compiled loop has run in this process
+WARM_UP_T_END = 1e-6   # s simulated by the warm-up: a few steps, the kernels' types are set
+
+
+def warm_up(model, solver: dict, notify) -> float:
+    """Run the compiled loop once in this process before its first case (numba loads its
+    cache, or compiles, in the first call: 2-5 s, up to a minute without a cache), so that a
+    case's time limit measures the case, not the start-up of its worker; returns the s it
+    took. ``notify("warming")`` and ``notify("warmed", s)`` tell a local driver."""
+    global _WARM
+    if _WARM or solver.get("backend") != "compiled":
+        return 0.0
+    from ..simulate import simulate
+    notify("warming")
+    started = time.perf_counter()
+    simulate(model, WARM_UP_T_END, check=False, backend="compiled", method=solver["method"])
+    _WARM = True
+    took = time.perf_counter() - started
+    notify("warmed", took)
+    return took
+
+
 def timeout_message(limit: float, detail: str) -> str:
     return f"case exceeded its time limit of {limit:g} s ({detail})"
 
 
-def run_case(job: dict) -> dict:
+def run_case(job: dict, notify=lambda *message: None) -> dict:
     """Simulate one case (in a worker process or a Dask worker) and return its record:
     status ('ok', 'failed', 'error', 'timeout', or CHANGED when its inputs are not the
-    planned ones), message, wall time (s), and the sealed HDF5 bytes of the Run for 'ok'
-    and 'failed' (a solver failure keeps its partial run)."""
+    planned ones), message, wall time (s; the worker's warm_up excluded, given apart as
+    startup_time), and the sealed HDF5 bytes of the Run for 'ok' and 'failed' (a solver
+    failure keeps its partial run)."""
     wall = time.perf_counter()
     _trace("start", job)
     record = dict(case_id=job["case_id"], attempt=job["attempt"], pid=os.getpid())
@@ -158,6 +181,10 @@ def run_case(job: dict) -> dict:
                            tuple(map(tuple, job["phases"])), job["speed_rpm"])
         check_inputs(model, job)
         _injected_faults(job)
+        startup = warm_up(model, job["solver"], notify)
+        if startup:
+            wall += startup
+            record["startup_time"] = startup
         options = dict(job["solver"])
         if limit is not None:   # what is left of the case's time after reading the model
             options["time_limit"] = max(limit - (time.perf_counter() - wall), 1e-3)
@@ -235,7 +262,8 @@ def die_with_parent(parent_pid: int) -> None:
 def serve(conn, parent_pid: int) -> None:
     """A local worker process: run the jobs sent on ``conn`` until None or the end of the
     pipe; "start" is sent as a case begins (the driver's clock for its time limit), then
-    "done" with its record. Ctrl-C and SIGTERM are left to the driver, which stops the
+    "warming" and "warmed" around warm_up (not counted in the limit), and "done" with its
+    record. Ctrl-C and SIGTERM are left to the driver, which stops the
     workers."""
     die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -248,4 +276,5 @@ def serve(conn, parent_pid: int) -> None:
         if job is None:
             return
         conn.send(("start", job["case_id"]))
-        conn.send(("done", run_case(job)))
+        record = run_case(job, lambda *message: conn.send(message))
+        conn.send(("done", record))
