@@ -19,8 +19,9 @@ import pytest
 from click.testing import CliRunner
 
 import engine_model as em
-from engine_model.sweep import (FAIL_ENV, TRACE_ENV, SweepError, parse_phase_option,
-                                parse_values, plan_sweep, read_summary, sweep)
+from engine_model.sweep import (FAIL_ENV, TRACE_ENV, SweepError, SweepWarning,
+                                parse_phase_option, parse_values, plan_sweep, read_summary,
+                                sweep)
 
 from conftest import ROOT, URDF
 
@@ -207,8 +208,9 @@ def test_failing_cases_are_recorded_and_the_rest_go_on(tmp_path, monkeypatch):
     assert list(fixed["status"]) == ["ok", "ok", "ok"]              # ... until retried
     assert not list((out / "cases").glob("*.error.json"))
     # a solver failure (status -1) keeps its partial run and its message
-    df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "chatter", workers=1, t_end=0.03,
-               solver={"chatter_limit": 2, "chatter_window": 1.0})
+    with pytest.warns(SweepWarning, match="all 1 cases of the sweep"):
+        df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "chatter", workers=1,
+                   t_end=0.03, solver={"chatter_limit": 2, "chatter_window": 1.0})
     assert df["status"][0] == "failed" and "contact chatter" in df["message"][0]
     assert em.load_run(tmp_path / "chatter" / df["file"][0]).status == -1
 
@@ -217,8 +219,9 @@ def test_case_time_limit(tmp_path):
     """A 1 s run (about 0.5 s of wall time) under a 0.3 s limit stops in its solver; the
     long-run, Dask and hung-worker limits are in test_sweep_faults.py."""
     t0 = time.perf_counter()
-    df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1, t_end=1.0,
-               case_timeout=0.3)
+    with pytest.warns(SweepWarning, match="all 1 cases of the sweep"):
+        df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1, t_end=1.0,
+                   case_timeout=0.3)
     assert df["status"][0] == "timeout"
     assert df["message"][0].startswith("case exceeded its time limit of 0.3 s (stopped at t = ")
     assert time.perf_counter() - t0 < 20

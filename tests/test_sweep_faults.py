@@ -85,9 +85,10 @@ def test_case_time_limit_holds_in_the_compiled_loop_locally(tmp_path):
     would_take = _long_case_would_take()
     assert would_take > 20.0, would_take
     started = time.perf_counter()
-    df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1,
-               t_end=LONG_T_END, case_timeout=LIMIT, solver={"backend": "compiled",
-                                                             "output_rate": 2000.0})
+    with pytest.warns(SweepWarning):
+        df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1,
+                   t_end=LONG_T_END, case_timeout=LIMIT, solver={"backend": "compiled",
+                                                                 "output_rate": 2000.0})
     _assert_stopped_in_time(df, started, "local")
     assert not list((tmp_path / "slow" / "cases").glob("*.h5"))
     record = json.loads(next((tmp_path / "slow" / "cases").glob("*.error.json")).read_text())
@@ -100,9 +101,10 @@ def test_case_time_limit_holds_on_a_dask_cluster(tmp_path):
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         started = time.perf_counter()
-        df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "dask", t_end=LONG_T_END,
-                   case_timeout=LIMIT, scheduler=cluster.scheduler_address,
-                   solver={"backend": "compiled", "output_rate": 2000.0})
+        with pytest.warns(SweepWarning):
+            df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "dask", t_end=LONG_T_END,
+                       case_timeout=LIMIT, scheduler=cluster.scheduler_address,
+                       solver={"backend": "compiled", "output_rate": 2000.0})
     _assert_stopped_in_time(df, started, "dask")
 
 
