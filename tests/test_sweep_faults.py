@@ -49,15 +49,17 @@ def idler_tree(tree):
 
 
 # --- time limits -------------------------------------------------------------------------
-# The time-limit tests sweep one idler case of 60 s simulated time. Its cost is measured
-# in the test (a 0.2 s run, scaled by 300): about 0.43 s of wall time per simulated second
-# on the 2-core machine of docs/performance.md, so the case would run about 26 s. With
-# case_timeout = 2 s the case must end within T + 1 s as the worker measures it (the solver
-# checks its flag every step, a step is microseconds; what follows the stop is building
-# the partial run's outputs, 4.6 s of simulated time: measured 0.1-0.3 s), and the sweep
-# within T + 1 s + the start-up of a worker (imports and numba's cache: measured 4-5 s;
-# 15 s allowed on a loaded machine), well below the 26 s the case would take.
-LONG_T_END = 60.0
+# The time-limit tests sweep one idler case of 400 s simulated time. Its cost is measured
+# in the test (a 1 s run, scaled by 400): 0.2-0.45 s of wall time per simulated second on
+# the 2-core machine of docs/performance.md, as loaded by other work, so the case would run
+# 80-180 s (at least 20 s is asserted). With case_timeout = 2 s the case must end within
+# T + 1 s as the worker measures it (the solver checks its flag every step, a step is
+# microseconds; what follows the stop is building the partial run's outputs, a few
+# simulated seconds at 2000 samples/s: measured 0.05-0.15 s), and the sweep within
+# T + 1 s + the start-up of a worker (imports and numba's cache: measured 6-13 s locally
+# and on Dask; 25 s allowed on a loaded machine), well below what the case would take.
+LONG_T_END = 400.0
+STARTUP = 25.0
 LIMIT = 2.0
 
 
@@ -65,8 +67,8 @@ def _long_case_would_take() -> float:
     model = em.load_model(IDLER)
     em.simulate(model, 0.01)                 # compile or load the compiled loop
     t0 = time.perf_counter()
-    em.simulate(model, 0.2)
-    return (time.perf_counter() - t0) * LONG_T_END / 0.2
+    em.simulate(model, 1.0, output_rate=2000.0)
+    return (time.perf_counter() - t0) * LONG_T_END / 1.0
 
 
 def _assert_stopped_in_time(df, started: float, backend: str) -> None:
@@ -76,7 +78,7 @@ def _assert_stopped_in_time(df, started: float, backend: str) -> None:
     assert message.startswith(f"case exceeded its time limit of {LIMIT:g} s (stopped at t = ")
     assert message.endswith(f" s of {LONG_T_END:g} s)")
     assert df["wall_time"][0] < LIMIT + 1.0, (backend, df["wall_time"][0])
-    assert took < LIMIT + 1.0 + 15.0, (backend, took)
+    assert took < LIMIT + 1.0 + STARTUP, (backend, took)
     print(f"{backend}: case {df['wall_time'][0]:.2f} s, sweep {took:.2f} s "
           f"(limit {LIMIT:g} s)")
 
@@ -353,10 +355,12 @@ def test_sigkill_of_the_driver_ends_every_worker(tmp_path):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_sigterm_ends_the_sweep_as_ctrl_c_does(tmp_path):
-    """Six cases, the last hangs its worker (HANG hook); SIGTERM once the five others are
-    stored: exit code 143 with one line, the summary lists the five, no process left; the
-    same command then computes only the sixth."""
+@pytest.mark.parametrize("signum, code, how", [
+    (signal.SIGTERM, 143, "terminated (SIGTERM)"), (signal.SIGINT, 130, "interrupted")])
+def test_sigterm_ends_the_sweep_as_ctrl_c_does(tmp_path, signum, code, how):
+    """Six cases, the last hangs its worker (HANG hook); SIGTERM (or Ctrl-C's SIGINT) once
+    the five others are stored: exit code 143 (130) with one line, the summary lists the
+    five, no process left; the same command then computes only the sixth."""
     out, trace = tmp_path / "out", tmp_path / "trace"
     args = ("--phase", "T1=0:100:20", "--t-end", "0.03", "--window", "0.005:0.03")
     proc = _start_driver(out, trace, *args, env_extra={HANG_ENV: "T1=100"})
@@ -364,15 +368,15 @@ def test_sigterm_ends_the_sweep_as_ctrl_c_does(tmp_path):
         _wait_for(lambda: len(list((out / "cases").glob("*.h5"))) >= 5, proc)
         children = _descendants(proc.pid)
         finished = case_files(out)
-        os.kill(proc.pid, signal.SIGTERM)
+        os.kill(proc.pid, signum)
         stdout, stderr = proc.communicate(timeout=30)
-        assert proc.returncode == 143, stderr
+        assert proc.returncode == code, stderr
         lines = stderr.strip().splitlines()
-        assert lines == [f"engine-model: terminated (SIGTERM): 5 of 6 cases are stored in "
-                         f"{out}; the same sweep again resumes it"]
+        assert lines == [f"engine-model: {how}: 5 of 6 cases are stored in {out}; the same "
+                         f"sweep again resumes it"]
         took = _gone_within(children, 10.0)
         assert not _alive(children)
-        print(f"SIGTERM: {len(children)} processes before, 0 after {took:.2f} s")
+        print(f"{how}: {len(children)} processes before, 0 after {took:.2f} s")
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

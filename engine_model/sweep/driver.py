@@ -105,7 +105,7 @@ def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None
     if int(max_retries) < 0:
         raise SweepError(f"max_retries must be >= 0, got {max_retries}")
     store = Store(Path(out), plan)
-    previous = _catch_sigterm()
+    restore = _catch_sigterm()
     try:
         todo = []
         for case in plan.cases:
@@ -114,17 +114,15 @@ def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None
                 todo.append(case)
             else:
                 store.rows[case.case_id] = row
-        try:
-            if todo:
-                _drive(plan, store, todo, workers, scheduler, case_timeout,
-                       int(max_retries), progress)
-        except KeyboardInterrupt as exc:
-            how = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted"
-            raise SweepInterrupted(how, len(store.rows), len(plan.cases), store.out) from None
+        if todo:
+            _drive(plan, store, todo, workers, scheduler, case_timeout, int(max_retries),
+                   progress)
         df = store.write_summary()
+    except KeyboardInterrupt as exc:
+        how = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted"
+        raise SweepInterrupted(how, len(store.rows), len(plan.cases), store.out) from None
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        restore()
         store.close()
     if len(df) and not (df["status"] == "ok").any():
         first = df.iloc[0]
@@ -135,13 +133,15 @@ def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None
 
 def _catch_sigterm():
     """SIGTERM as a KeyboardInterrupt of its own while the sweep runs (main thread only);
-    returns the handler to put back, or None."""
+    returns the function that puts the previous handler back."""
     if threading.current_thread() is not threading.main_thread():
-        return None
+        return lambda: None
 
     def handler(signum, frame):
         raise _Terminated()
-    return signal.signal(signal.SIGTERM, handler)
+    previous = signal.signal(signal.SIGTERM, handler)
+    return lambda: signal.signal(signal.SIGTERM,
+                                 signal.SIG_DFL if previous is None else previous)
 
 
 def _job(plan: SweepPlan, case, attempt: int, timeout) -> dict:

@@ -261,7 +261,7 @@ def plan_sweep(model, phases=None, speeds=None, *, t_end=None, cycles=None, sett
                window=None, arct=None, v_min=None, f_min=None, solver=None,
                allow_outside=False) -> SweepPlan:
     """Check the inputs and list the cases (no simulation)."""
-    from .. import __version__
+    from ..version import __version__
     from ..loader import load_model
     from ..model import GearTrain
     from ..rattle import ARCT_DEFAULT, F_MIN_DEFAULT, V_MIN_DEFAULT, RattleSettings

@@ -172,7 +172,7 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
     record = dict(case_id=job["case_id"], attempt=job["attempt"], pid=os.getpid())
     limit = job["timeout"]
     try:
-        from .. import __version__
+        from ..version import __version__
         from ..simulate import simulate
         if job["version"] != __version__:
             raise SweepError(f"worker runs engine_model {__version__}, the sweep "
