@@ -19,8 +19,9 @@ import pytest
 from click.testing import CliRunner
 
 import engine_model as em
-from engine_model.sweep import (FAIL_ENV, TRACE_ENV, SweepError, parse_phase_option,
-                                parse_values, plan_sweep, read_summary, sweep)
+from engine_model.sweep import (FAIL_ENV, TRACE_ENV, SweepError, SweepWarning,
+                                parse_phase_option, parse_values, plan_sweep, read_summary,
+                                sweep)
 
 from conftest import ROOT, URDF
 
@@ -207,18 +208,22 @@ def test_failing_cases_are_recorded_and_the_rest_go_on(tmp_path, monkeypatch):
     assert list(fixed["status"]) == ["ok", "ok", "ok"]              # ... until retried
     assert not list((out / "cases").glob("*.error.json"))
     # a solver failure (status -1) keeps its partial run and its message
-    df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "chatter", workers=1, t_end=0.03,
-               solver={"chatter_limit": 2, "chatter_window": 1.0})
+    with pytest.warns(SweepWarning, match="all 1 cases of the sweep"):
+        df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "chatter", workers=1,
+                   t_end=0.03, solver={"chatter_limit": 2, "chatter_window": 1.0})
     assert df["status"][0] == "failed" and "contact chatter" in df["message"][0]
     assert em.load_run(tmp_path / "chatter" / df["file"][0]).status == -1
 
 
 def test_case_time_limit(tmp_path):
+    """A 1 s run (about 0.5 s of wall time) under a 0.3 s limit stops in its solver; the
+    long-run, Dask and hung-worker limits are in test_sweep_faults.py."""
     t0 = time.perf_counter()
-    df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1, t_end=1.0,
-               case_timeout=0.3)
+    with pytest.warns(SweepWarning, match="all 1 cases of the sweep"):
+        df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1, t_end=1.0,
+                   case_timeout=0.3)
     assert df["status"][0] == "timeout"
-    assert df["message"][0] == "case exceeded its time limit of 0.3 s"
+    assert df["message"][0].startswith("case exceeded its time limit of 0.3 s (stopped at t = ")
     assert time.perf_counter() - t0 < 20
 
 
@@ -288,8 +293,10 @@ def test_killed_worker_is_retried_once(tmp_path, monkeypatch):
     assert (df["status"] == "ok").all() and df["case_id"].is_unique and len(df) == 5
     starts = [x[1] for x in trace_lines(trace) if x[0] == "start"]
     assert starts.count(killed["case"]) == 2
-    row = df.set_index("case_id").loc[killed["case"]]
-    assert row["attempts"] == 2
+    rows = df.set_index("case_id")
+    assert rows.loc[killed["case"], "attempts"] == 2
+    # attempts count computations: a case queued behind the killed one did not start
+    assert (rows.drop(killed["case"])["attempts"] == 1).all()
     # cases in flight when the pool broke may rerun, but none is stored twice
     assert all(starts.count(c) <= 2 for c in df["case_id"])
     assert len(list((tmp_path / "w" / "cases").glob("*.h5"))) == 5
@@ -319,18 +326,21 @@ def test_speed_sweep_over_engine_cycles(tree, tmp_path):
     assert "impulse_speed_phase.png" in names and len(names) == 4
 
 
-def test_local_workers_run_one_blas_thread_unless_the_user_chose():
+def test_local_workers_run_one_blas_thread_unless_the_user_chose(tmp_path, monkeypatch):
     """Two workers with a BLAS thread per core each fight over the cores (a case's output
     assembly ran 4x slower): local workers get OPENBLAS/OMP/MKL_NUM_THREADS=1 where the user
-    set nothing, and the driver's own environment is left as it was."""
-    from engine_model.sweep import THREAD_ENV, _LocalBackend
+    set nothing (the trace hook writes what the worker saw), and the driver's own
+    environment is left as it was."""
+    from engine_model.sweep import THREAD_ENV
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")          # the user's choice is kept
     before = {k: os.environ.get(k) for k in THREAD_ENV}
-    backend = _LocalBackend(1)
-    try:
-        seen = {k: backend.pool.submit(os.getenv, k).result(timeout=60) for k in THREAD_ENV}
-    finally:
-        backend.close()
+    trace = tmp_path / "trace"
+    monkeypatch.setenv(TRACE_ENV, str(trace))
+    sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "blas", workers=1, t_end=0.002)
+    seen = dict(item.split("=") for item in trace_lines(trace)[0][5].split(","))
     assert seen == {k: before[k] or "1" for k in THREAD_ENV}
+    assert seen["MKL_NUM_THREADS"] == "3" and seen["OMP_NUM_THREADS"] == "1"
     assert {k: os.environ.get(k) for k in THREAD_ENV} == before
 
 
