@@ -29,7 +29,7 @@ LAYERS = [
     ("run", ["run", "results", "simulate"]),
     ("analysis", ["rattle", "analytic", "modes", "orders", "plots"]),
     ("studies", ["sweep", "study", "sweep_plots"]),
-    ("interface", ["viewer", "cli", "cli_rattle", "cli_viewer", "__main__"]),
+    ("interface", ["viewer", "cli", "__main__"]),
 ]
 
 

@@ -395,11 +395,11 @@ def test_statistics_of_a_real_run_agree_with_fine_sampling():
 
 # --- the command --------------------------------------------------------------------------
 def test_rattle_command(tmp_path):
-    from engine_model.cli_rattle import _group
+    from engine_model.cli import main
     run = em.simulate(em.load_model(URDF / "gear_pair_backlash.urdf"), 0.01)
     path = tmp_path / "pair.h5"
     run.save(path)
-    result = CliRunner().invoke(_group(), ["rattle", str(path), "--arct", "1e-4", "--window",
+    result = CliRunner().invoke(main, ["rattle", str(path), "--arct", "1e-4", "--window",
                                            "0:0.005", "--impacts"])
     assert result.exit_code == 0, result.output
     assert "ARCT = 0.1 ms, v_min = 0.01 m/s, f_min = 10 N, window 0 .. 0.005 s" in result.output
@@ -407,8 +407,8 @@ def test_rattle_command(tmp_path):
     row = next(line for line in result.output.splitlines()
                if line.startswith("mesh ") and line.split()[1].isdigit())
     assert float(row.split()[4]) == pytest.approx(expected, rel=1e-5)
-    bad = CliRunner().invoke(_group(), ["rattle", str(tmp_path / "missing.h5")])
+    bad = CliRunner().invoke(main, ["rattle", str(tmp_path / "missing.h5")])
     assert bad.exit_code == 2
     assert bad.output.strip().startswith("engine-model: error:") and "no such file" in bad.output
-    bad = CliRunner().invoke(_group(), ["rattle", str(path), "--window", "0:1"])
+    bad = CliRunner().invoke(main, ["rattle", str(path), "--window", "0:1"])
     assert bad.exit_code == 2 and "not inside the run" in bad.output

@@ -228,12 +228,12 @@ def test_case_time_limit(tmp_path):
 
 
 def test_killed_driver_resumes(tmp_path):
-    """SIGKILL of a running `python -m engine_model.cli_rattle sweep` after some cases are
+    """SIGKILL of a running `python -m engine_model.cli sweep` after some cases are
     written; the same command again: the finished files are untouched, each missing case is
     computed once, and the summary lists every case once."""
     out = tmp_path / "killed"
     phases = "T1=0:140:20"    # 8 cases
-    cmd = [sys.executable, "-m", "engine_model.cli_rattle", "sweep", str(IDLER), "--phase",
+    cmd = [sys.executable, "-m", "engine_model.cli", "sweep", str(IDLER), "--phase",
            phases, "--t-end", "0.03", "-o", str(out), "--workers", "2"]
     first_trace, second_trace = tmp_path / "trace1", tmp_path / "trace2"
     env = dict(os.environ, **{TRACE_ENV: str(first_trace)})
@@ -346,22 +346,22 @@ def test_local_workers_run_one_blas_thread_unless_the_user_chose(tmp_path, monke
 
 # --- commands and plots ------------------------------------------------------------------
 def test_sweep_command_resumes_and_plots(local_sweep, tmp_path):
-    from engine_model.cli_rattle import _group
+    from engine_model.cli import main
     out, df = local_sweep
     before = {p.name: sha(p) for p in (out / "cases").glob("*.h5")}
-    result = CliRunner().invoke(_group(), ["sweep", str(IDLER), "--phase", "T1=0:40:20",
+    result = CliRunner().invoke(main, ["sweep", str(IDLER), "--phase", "T1=0:40:20",
                                            "--t-end", "0.03", "--window", "0.005:0.03",
                                            "-o", str(out), "--workers", "2"])
     assert result.exit_code == 0, result.output
     assert "ARCT = 0.2 ms, v_min = 0.01 m/s, f_min = 10 N, window 0.005 .. 0.03 s" in result.output
     assert {p.name: sha(p) for p in (out / "cases").glob("*.h5")} == before
     plots = tmp_path / "plots"
-    result = CliRunner().invoke(_group(), ["plot-sweep", str(out), "-o", str(plots)])
+    result = CliRunner().invoke(main, ["plot-sweep", str(out), "-o", str(plots)])
     assert result.exit_code == 0, result.output
     for name in ("impulse_total.png", "impulse_by_mesh.png", "forces_two_cases.png"):
         data = (plots / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
-    bad = CliRunner().invoke(_group(), ["sweep", str(IDLER), "--phase", "T9=0:40:20",
+    bad = CliRunner().invoke(main, ["sweep", str(IDLER), "--phase", "T9=0:40:20",
                                         "--t-end", "0.03", "-o", str(tmp_path / "x")])
     assert bad.exit_code == 2 and bad.output.startswith("engine-model: error: no load named")
 
@@ -369,10 +369,10 @@ def test_sweep_command_resumes_and_plots(local_sweep, tmp_path):
 def test_record_all_keeps_the_settling_part_with_the_same_impulses(local_sweep, tmp_path):
     """--record all: the case files start at t = 0 (other case ids, since the files
     differ), and the summary is the same as with the window-only files."""
-    from engine_model.cli_rattle import _group
+    from engine_model.cli import main
     _, window_only = local_sweep
     out = tmp_path / "all"
-    result = CliRunner().invoke(_group(), ["sweep", str(IDLER), "--phase", "T1=0:40:20",
+    result = CliRunner().invoke(main, ["sweep", str(IDLER), "--phase", "T1=0:40:20",
                                            "--t-end", "0.03", "--window", "0.005:0.03",
                                            "--record", "all", "-o", str(out), "--workers",
                                            "1"])

@@ -28,7 +28,7 @@ from conftest import ROOT, URDF
 
 IDLER = URDF / "idler_6dof.urdf"
 SHORT = dict(t_end=0.03, window=(0.005, 0.03))
-CLI = [sys.executable, "-m", "engine_model.cli_rattle"]
+CLI = [sys.executable, "-m", "engine_model.cli"]
 
 
 def sha(path: Path) -> str:

@@ -171,7 +171,7 @@ def drawn_fraction(img: np.ndarray) -> float:
 def test_importing_the_core_imports_no_viewer() -> None:
     code = ("import sys, pkgutil, importlib, engine_model\n"
             "for m in pkgutil.iter_modules(engine_model.__path__):\n"
-            "    if m.name not in ('viewer', 'cli_viewer'):\n"
+            "    if m.name not in ('viewer',):\n"
             "        importlib.import_module('engine_model.' + m.name)\n"
             "bad = sorted(n for n in sys.modules if n.split('.')[0] in ('meshcat', 'tornado',"
             " 'zmq') or n.startswith('engine_model.viewer'))\n"
@@ -182,7 +182,7 @@ def test_importing_the_core_imports_no_viewer() -> None:
 
 
 def test_the_play_command_module_imports_no_meshcat() -> None:
-    code = ("import sys, engine_model.cli_viewer\n"
+    code = ("import sys, engine_model.cli.play\n"
             "print(sorted(n for n in sys.modules if n.split('.')[0] == 'meshcat'))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=ROOT)
@@ -510,7 +510,7 @@ def em_viewer():
 
 
 def _start_cli(args: list[str]):
-    proc = subprocess.Popen([sys.executable, "-m", "engine_model.cli_viewer", *args],
+    proc = subprocess.Popen([sys.executable, "-m", "engine_model.cli", "play", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     watchdog = threading.Timer(60, proc.kill)           # never hang the test run
     watchdog.daemon = True

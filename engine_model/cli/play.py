@@ -2,8 +2,7 @@
 to one self-contained HTML file with ``--export``. Imports meshcat only when it runs, so that
 the rest of the command line starts without it.
 
-Registered in cli.py with ``main.add_command(play)``; also runs on its own as
-``python -m engine_model.cli_viewer RESULT``.
+Registered in engine_model.cli; ``python -m engine_model.cli play RESULT`` runs it.
 """
 from __future__ import annotations
 
@@ -13,7 +12,7 @@ import time
 
 import click
 
-from .errors import EngineModelError
+from ..errors import EngineModelError
 
 
 @click.command("play", context_settings={"help_option_names": ["-h", "--help"]})
@@ -54,8 +53,8 @@ def play(ctx, result, export, slowdown, window, exaggerate, fps, model, port, op
 
 def _play(result, export, slowdown, window, exaggerate, fps, model, port, open_browser, once,
           allow_outside) -> None:
-    from . import viewer
-    from .results import load_run
+    from .. import viewer
+    from ..results import load_run
     run = load_run(result)
     options = dict(slowdown=slowdown, window=window, exaggerate=exaggerate, fps=fps,
                    allow_outside=allow_outside)
@@ -93,6 +92,3 @@ def _describe(scene) -> None:
     for note in scene.notes:
         click.echo(f"note: {note}")
 
-
-if __name__ == "__main__":
-    play()

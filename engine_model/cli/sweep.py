@@ -1,5 +1,4 @@
-"""Click commands ``rattle``, ``sweep`` and ``plot-sweep`` (added to ``engine-model`` by cli.py;
-``python -m engine_model.cli_rattle COMMAND ...`` runs them on their own)."""
+"""Commands of studies: ``sweep``, ``plot-sweep``, ``study fip-phasing``."""
 from __future__ import annotations
 
 import math
@@ -9,48 +8,11 @@ from pathlib import Path
 
 import click
 
-from .errors import EngineModelError
-
-
-def parse_window(text: str | None) -> tuple[float, float] | None:
-    """'T0:T1' (s) -> (T0, T1); None stays None."""
-    if text is None:
-        return None
-    try:
-        a, b = (float(x) for x in text.split(":"))
-    except ValueError:
-        raise EngineModelError(f"--window must be T0:T1 in seconds, got '{text}'") from None
-    if not b > a:
-        raise EngineModelError(f"--window: T1 must be > T0, got '{text}'")
-    return a, b
-
-
-_arct = click.option("--arct", type=float, default=None,
-                     help="Acoustically relevant contact time (s) [default: 0.2e-3].")
-_v_min = click.option("--v-min", type=float, default=None,
-                      help="Smallest counted entry velocity (m/s) [default: 0.01].")
-_f_min = click.option("--f-min", type=float, default=None,
-                      help="Smallest counted peak force (N) [default: 10].")
-
-
-@click.command("rattle")
-@click.argument("result", type=click.Path(dir_okay=False))
-@_arct
-@_v_min
-@_f_min
-@click.option("--window", default=None, help="Analysis window T0:T1 (s) [default: the run].")
-@click.option("--impacts", "list_impacts", is_flag=True, help="List every impact too.")
-def rattle(result, arct, v_min, f_min, window, list_impacts) -> None:
-    """Impact impulse and contact statistics of each mesh of a RESULT file (HDF5)."""
-    from .rattle import rattle_report
-    from .results import load_run
-    run = load_run(result)
-    if not run.success:
-        click.echo(f"note: the run failed ({run.message}); metrics cover its samples only",
-                   err=True)
-    click.echo(rattle_report(run, arct=arct, v_min=v_min, f_min=f_min, window=parse_window(window),
-                             list_impacts=list_impacts))
-
+from ..errors import EngineModelError
+from .base import parse_window
+from .base import arct_option as _arct
+from .base import f_min_option as _f_min
+from .base import v_min_option as _v_min
 
 @click.command("sweep")
 @click.argument("model", type=click.Path(dir_okay=False))
@@ -95,9 +57,9 @@ def sweep(model, phases, speed, t_end, cycles, settle, window, out, workers, sch
           max_step, backend, record, progress, allow_outside) -> None:
     """Simulate MODEL over a grid of load phases (and engine speeds) into OUT, and summarise
     the impact impulse of each case (OUT/summary.parquet, .csv). Re-running resumes."""
-    from .sweep import (AllCasesFailed, SweepInterrupted, SweepWarning, parse_phase_option,
+    from ..sweep import (AllCasesFailed, SweepInterrupted, SweepWarning, parse_phase_option,
                         parse_values)
-    from .sweep import sweep as run_sweep
+    from ..sweep import sweep as run_sweep
     grid = {}
     for text in phases:
         load, values = parse_phase_option(text)
@@ -177,7 +139,7 @@ def summary_table(df) -> str:
 def plot_sweep(directory, out_dir, cases) -> None:
     """PNG plots of a sweep: total impact impulse vs phase, per-mesh stacked bars, a speed x
     phase map when speeds vary, and the mesh forces of two cases overlaid."""
-    from .sweep_plots import plot_sweep as make_plots
+    from ..sweep_plots import plot_sweep as make_plots
     chosen = None
     if cases:
         chosen = [c.strip() for c in cases.split(",") if c.strip()]
@@ -215,8 +177,8 @@ def fip_phasing(model, speeds, phases, load, cycles, settle, out, workers, sched
                 record, rtol, progress, allow_outside) -> None:
     """Speeds x FIP phases of MODEL, rated by total impact impulse: summary, charts
     (per speed, summed and normalised over speeds, heat map) and a verdict."""
-    from .study import fip_phasing as run_study
-    from .sweep import parse_values
+    from ..study import fip_phasing as run_study
+    from ..sweep import parse_values
     solver = {k: v for k, v in dict(backend=backend, record=record,
                                     rtol=rtol).items() if v is not None}
     started = time.perf_counter()
@@ -230,20 +192,4 @@ def fip_phasing(model, speeds, phases, load, cycles, settle, out, workers, sched
                + ", ".join(str(p) for p in result.files))
 
 
-COMMANDS = (rattle, sweep, plot_sweep, study)
-
-
-def _group():
-    from .cli import _Group
-
-    @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
-    @click.option("--debug", is_flag=True, help="Show tracebacks.")
-    def cli(debug: bool) -> None:
-        """Rattle metrics and sweeps (also available as engine-model subcommands)."""
-    for command in COMMANDS:
-        cli.add_command(command)
-    return cli
-
-
-if __name__ == "__main__":
-    _group()(prog_name="python -m engine_model.cli_rattle")
+COMMANDS = (sweep, plot_sweep, study)

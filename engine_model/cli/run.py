@@ -1,0 +1,96 @@
+"""Commands on a run: ``simulate``, ``plot``, ``rattle``."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from .base import allow_outside_option as _allow
+from .base import arct_option as _arct
+from .base import f_min_option as _f_min
+from .base import parse_window
+from .base import v_min_option as _v_min
+from .base import read_model as _model
+
+@click.command()
+@click.argument("model", type=click.Path(dir_okay=False))
+@click.option("--t-end", type=float, default=None,
+              help="End time (s) [default: 0.1 unless --cycles is given].")
+@click.option("--speed", "speed_rpm", type=float, default=None,
+              help="Run the drive at this speed (rpm); its {rpm} tables are read for it.")
+@click.option("--cycles", type=float, default=None,
+              help="Measured engine cycles (two drive revolutions each), after --settle.")
+@click.option("--settle", type=float, default=0.0, show_default=True,
+              help="Engine cycles run before the measured ones (with --cycles).")
+@click.option("--initial", default="file", show_default=True,
+              help="file: the model's <em:initial> state; static: the static equilibrium "
+              "under the mean loads at nominal speeds.")
+@click.option("--record", default="all", show_default=True,
+              help="all: keep every sample; window: drop the settling cycles.")
+@click.option("--rtol", type=float, default=1e-6, show_default=True)
+@click.option("--atol", type=float, default=None, help="Absolute tolerance [default: rtol*1e-6].")
+@click.option("--method", default="DOP853", show_default=True,
+              help="scipy method: DOP853, RK45, RK23, Radau, BDF, LSODA.")
+@click.option("--max-step", type=float, default=np.inf, help="Largest step (s).")
+@click.option("--backend", type=click.Choice(["auto", "scipy", "compiled"]), default="auto",
+              show_default=True, help="Stepping loop: scipy (reference), compiled, or auto "
+              "(compiled when numba is installed and the method is DOP853).")
+@click.option("--output-rate", type=float, default=None,
+              help="Keep at most this many samples per second (contact changes always kept).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
+              help="Result file (HDF5).")
+@_allow
+def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, atol, method,
+             max_step, backend, output_rate, output, allow_outside) -> None:
+    """Simulate MODEL and write the run to OUTPUT (HDF5)."""
+    from ..atomic import check_writable
+    from ..simulate import simulate as run_simulation
+    train = _model(model, allow_outside)
+    check_writable(Path(output))         # a run that cannot be saved is not computed
+    if t_end is None and cycles is None:
+        t_end = 0.1
+    run = run_simulation(train, t_end=t_end, speed_rpm=speed_rpm, cycles=cycles, settle=settle,
+                         initial=initial, record=record, rtol=rtol, atol=atol, method=method,
+                         max_step=max_step, backend=backend, output_rate=output_rate)
+    run.save(output)
+    click.echo(run.summary())
+    click.echo(f"wrote {click.format_filename(output)}")   # shown even if not UTF-8
+
+
+@click.command()
+@click.argument("result", type=click.Path(dir_okay=False))
+@click.option("-o", "--out-dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for the PNG files [default: beside RESULT].")
+@click.option("--window", default=None, help="Time window T0:T1 (s).")
+def plot(result, out_dir, window) -> None:
+    """PNG plots of speeds, bearing displacements and mesh forces of a RESULT file."""
+    from ..plots import plot_run
+    from ..results import load_run
+    run = load_run(result)
+    win = parse_window(window)
+    out = Path(out_dir) if out_dir else Path(result).parent
+    for path in plot_run(run, out, win, stem=Path(result).stem):
+        click.echo(f"wrote {path}")
+
+
+@click.command("rattle")
+@click.argument("result", type=click.Path(dir_okay=False))
+@_arct
+@_v_min
+@_f_min
+@click.option("--window", default=None, help="Analysis window T0:T1 (s) [default: the run].")
+@click.option("--impacts", "list_impacts", is_flag=True, help="List every impact too.")
+def rattle(result, arct, v_min, f_min, window, list_impacts) -> None:
+    """Impact impulse and contact statistics of each mesh of a RESULT file (HDF5)."""
+    from ..rattle import rattle_report
+    from ..results import load_run
+    run = load_run(result)
+    if not run.success:
+        click.echo(f"note: the run failed ({run.message}); metrics cover its samples only",
+                   err=True)
+    click.echo(rattle_report(run, arct=arct, v_min=v_min, f_min=f_min, window=parse_window(window),
+                             list_impacts=list_impacts))
+
+
+COMMANDS = (simulate, plot, rattle)
