@@ -16,10 +16,10 @@ one contact state, d(t) is the quintic Hermite through d, d' and d'' at both end
 are stored per sample), and F = k (d - s b) + c d'(t) with d'(t) its derivative, so F is a
 quintic in t on each sample interval. Its integral is taken by 7-point Gauss-Legendre on every
 piece between the interval's ends, the ARCT end and the real roots of F (exact for |F| and
-F^2 of this quintic). k and c are not stored in a Run; they are recovered per mesh by least
-squares from the samples in contact (F is linear in (d - s b, d') there), and the fit must
-reproduce every stored force. A stiffness that varies along the run (per-tooth variation) is
-recovered per sample instead and interpolated linearly in time (F is then of degree 6).
+F^2 of this quintic). F is the solver's own law (physics.contact.contact_force) with the
+parameters the run carries (Run.parameters), never a refit; it must reproduce every stored
+force. A stiffness that varies along the run (per-tooth variation) is the law's k f(theta)
+at every sample, interpolated linearly in time between samples (F is then of degree 6).
 """
 from __future__ import annotations
 
@@ -30,6 +30,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .errors import EngineModelError
+from .physics.contact import ELASTOBACKLASH, contact_force
+from .physics.tables import periodic_spline_eval
 from .run import FLANK_NAMES, Run
 
 ARCT_DEFAULT = 0.2e-3   # s: the first force half-wave of the thesis meshes (docs/rattle.md)
@@ -39,7 +41,7 @@ F_MIN_DEFAULT = 10.0    # N: below, the contact is a touch, not a blow
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(7)   # exact to degree 13: F^2 of a sextic
 _GL_X = 0.5 * (_GL_X + 1.0)       # nodes on [0, 1]
 _GL_W = 0.5 * _GL_W               # weights on [0, 1]
-_FIT_TOLERANCE = 1e-7             # of the largest |F|: the recovered law must reproduce F
+_LAW_TOLERANCE = 1e-7             # of the largest |F|: the run's law must reproduce its F
 
 
 class RattleError(EngineModelError):
@@ -148,134 +150,97 @@ def _polyval(c, s):
 
 
 @dataclass(frozen=True, eq=False)
-class MeshLaw:
-    """The force law of one mesh recovered from a Run: F = k (d - s b) + c d' in contact,
-    optionally limited so that it never pulls (the elastobacklash law). With a mesh stiffness
-    that varies along the run (a per-tooth variation), ``effective_stiffness`` holds k(t) at
-    every sample, interpolated linearly in time between samples."""
-    stiffness: float      # N/m (the mean of effective_stiffness when that is given)
-    damping: float        # N s/m
-    half_backlash: float  # m
-    limited: bool
-    residual: float       # N, largest |F_stored - F_law| over the contact samples
-    effective_stiffness: np.ndarray | None = None   # (nt,) N/m, or None: constant
+class ContactLaw:
+    """The force law of one contact element as the run carries it (Run.parameters): the
+    solver's contact_force with stiffness ``stiffness[i]`` at sample i (constant, or
+    k f(theta) with the element's stiffness variation at the sample's joint coordinate),
+    damping c, half backlash b and the law code (thesis or elastobacklash)."""
+    stiffness: np.ndarray     # (nt,) N/m
+    damping: float            # N s/m
+    half_backlash: float      # m
+    law: int                  # physics.contact.THESIS or ELASTOBACKLASH
+    varying: bool             # the stiffness follows a variation table
+
+    @property
+    def limited(self) -> bool:
+        return self.law == ELASTOBACKLASH
 
 
-def recover_law(run: Run, mesh: str) -> MeshLaw:
-    """k and c of ``mesh`` from the run: stored values when the Run carries them
-    (``run.meta['mesh_stiffness']``, ``['mesh_damping']``, ``['mesh_law']``) and they
-    reproduce the stored forces, else a least-squares fit, else a stiffness varying along
-    the run. RattleError when none reproduces F."""
-    j = run._mesh(mesh)
-    b = float(run.mesh_half_backlash[j])
-    s = run.states[:, j].astype(float)
-    F = run.forces[:, j]
-    e = run.deflections[:, j] - s * b
-    r = run.deflection_rates[:, j]
-    contact = s != 0
-    meta_k, meta_c = run.meta.get("mesh_stiffness"), run.meta.get("mesh_damping")
-    if meta_k is not None and meta_c is not None:
-        k, c = float(meta_k[j]), float(meta_c[j])
-        law = run.meta.get("mesh_law")
-        limited = law is not None and str(law[j]) == "elastobacklash"
-        raw = k * e + c * r
-        model = np.where(limited, np.where(s > 0, np.maximum(raw, 0), np.minimum(raw, 0)), raw)
-        res = float(np.max(np.abs(F - model)[contact], initial=0.0))
-        scale = float(np.max(np.abs(F[contact]), initial=0.0))
-        if res <= _FIT_TOLERANCE * max(scale, 1e-300):
-            return MeshLaw(k, c, b, limited, res)
-        # stored constants that do not reproduce F (a varying stiffness): recover below
-    if not np.any(contact):
-        return MeshLaw(0.0, 0.0, b, False, 0.0)
-    scale = max(float(np.max(np.abs(F[contact]))), 1e-300)
-
-    def fit(rows):
-        A = np.column_stack([e[rows], r[rows]])
-        norms = np.maximum(np.max(np.abs(A), axis=0), 1e-300)
-        sol = np.linalg.lstsq(A / norms, F[rows], rcond=None)[0] / norms
-        return float(sol[0]), float(sol[1])
-
-    k, c = fit(contact)
-    res = float(np.max(np.abs(F[contact] - (k * e[contact] + c * r[contact]))))
-    if res <= _FIT_TOLERANCE * scale:
-        return MeshLaw(k, c, b, False, res)
-    # the elastobacklash law: F = 0 where the raw law would pull
-    pushing = contact & (F != 0)
-    if np.any(pushing):
-        k, c = fit(pushing)
-        raw = k * e + c * r
-        limited = np.where(s > 0, np.maximum(raw, 0), np.minimum(raw, 0))
-        res = float(np.max(np.abs(F - limited)[contact]))
-        if res <= _FIT_TOLERANCE * scale:
-            return MeshLaw(k, c, b, True, res)
-    varying = _varying_law(mesh, F, e, r, s, b, scale)
-    if varying is not None:
-        return varying
-    raise RattleError(f"mesh '{mesh}': the stored forces do not follow F = k (d - s b) + c d' "
-                      f"with constant c and a smooth k (largest misfit {res:.3g} N of "
-                      f"{scale:.3g} N); no dense force output")
-
-
-def _varying_law(mesh, F, e, r, s, b, scale) -> MeshLaw | None:
-    """F = k(t) (d - s b) + c d' with a stiffness that varies along the run: c from the
-    samples that sit on a contact boundary (d - s b ~ 0, so F = c d' there: every impact's
-    first sample), then k at each sample from F; samples on the boundary take the stiffness
-    of their neighbours. None when that does not reproduce F either."""
-    contact = s != 0
-    if np.any(contact & (F == 0)):
-        return None            # the limited law together with a varying stiffness: not here
-    edge = contact & (np.abs(e) <= 1e-9) & (np.abs(r) > 0)
-    inner = contact & (np.abs(e) > 1e-8)
-    if not np.any(edge) or not np.any(inner):
-        return None
-    ratios = F[edge] / r[edge]
-    c = float(np.median(ratios))
-    kappa = np.full(len(F), np.nan)
-    kappa[inner] = (F[inner] - c * r[inner]) / e[inner]
-    idx = np.arange(len(F))
-    good = np.flatnonzero(inner)
-    kappa = np.interp(idx, good, kappa[good])
-    kappa = np.where(contact, kappa, 0.0)
-    res = float(np.max(np.abs(F - (kappa * e + c * r))[contact]))
-    if (res > _FIT_TOLERANCE * scale or not np.all(kappa[inner] > 0)
-            or np.ptp(ratios) > 1e-3 * max(abs(c), 1e-300)):
-        return None
-    return MeshLaw(float(np.mean(kappa[inner])), c, b, False, res, kappa)
+def contact_law(run: Run, mesh: str) -> ContactLaw:
+    """The law of contact element ``mesh`` with the parameters the run carries; RattleError
+    when they are unknown (a format-1 file whose stiffness varied) or do not reproduce the
+    run's stored forces (to 1e-7 of the largest: both are the same formula)."""
+    j = run.element_index(mesh)
+    p = run.parameters
+    k = float(p.contact_stiffness[j])
+    if not np.isfinite(k):
+        raise RattleError(f"contact element '{mesh}': its stiffness varied along the run and "
+                          f"the file does not store the variation ({p.derived}); re-run the "
+                          f"model for its rattle metrics")
+    dof = int(p.contact_kvar_joint[j])
+    stiffness = np.full(len(run.t), k)
+    if dof >= 0:
+        stiffness = k * periodic_spline_eval(p.contact_kvar_knots[j],
+                                             p.contact_kvar_coefficients[j],
+                                             run.positions[:, dof])
+    law = ContactLaw(stiffness, float(p.contact_damping[j]), float(p.contact_half_backlash[j]),
+                     int(p.contact_law[j]), dof >= 0)
+    s, F = run.states[:, j], run.forces[:, j]
+    model = contact_force(s, run.deflections[:, j], run.deflection_rates[:, j],
+                          law.stiffness, law.damping, law.half_backlash, law.law)
+    scale = float(np.max(np.abs(F), initial=0.0))
+    misfit = float(np.max(np.abs(F - model), initial=0.0))
+    if misfit > _LAW_TOLERANCE * max(scale, 1e-300):
+        raise RattleError(f"contact element '{mesh}': the stored forces do not follow its "
+                          f"law F = k (d - s b) + c d' with the run's parameters (largest "
+                          f"misfit {misfit:.3g} N of {scale:.3g} N); no dense force output")
+    return law
 
 
 @dataclass(frozen=True, eq=False)
 class MeshDense:
-    """Piecewise-polynomial dense output of one mesh: one row per sample interval of positive
-    length, polynomials in s = (t - start) / length, power coefficients lowest first."""
+    """Piecewise-polynomial dense output of one contact element: one row per sample
+    interval of positive length, polynomials in s = (t - start) / length, power
+    coefficients lowest first. The force anywhere is the element's law (contact_force) of
+    the deflection and rate polynomials and of k(s) = k0 + (k1 - k0) s; ``force`` holds
+    the raw (unlimited) law as a polynomial, for its roots and signs."""
     mesh: str
     start: np.ndarray         # s
     length: np.ndarray        # s
     state: np.ndarray         # +1 / 0 / -1
     deflection: np.ndarray    # (n, 6) m
+    rate: np.ndarray          # (n, 6) m/s
+    k0: np.ndarray            # (n,) N/m at the start of each row
+    k1: np.ndarray            # (n,) N/m at its end
     force: np.ndarray         # (n, 6), or (n, 7) with a varying stiffness: N, 0 apart
-    law: MeshLaw
+    law: ContactLaw
 
     @property
     def end(self) -> np.ndarray:
         return self.start + self.length
 
+    def force_of_rows(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """F (N) of rows ``rows`` at s (rows,) or (rows, m) in [0, 1]: the contact law."""
+        s = np.asarray(s, float)
+        col = (slice(None),) + (None,) * (s.ndim - 1)
+        k = self.k0[rows][col] + (self.k1[rows] - self.k0[rows])[col] * s
+        return contact_force(self.state[rows][col], _polyval(self.deflection[rows], s),
+                             _polyval(self.rate[rows], s), k, self.law.damping,
+                             self.law.half_backlash, self.law.law)
+
     def force_at(self, t: np.ndarray) -> np.ndarray:
         """F at times t (s) from the dense output (right-continuous at contact changes)."""
         t = np.asarray(t, float)
         row = np.clip(np.searchsorted(self.start, t, side="right") - 1, 0, len(self.start) - 1)
-        s = (t - self.start[row]) / self.length[row]
-        f = _polyval(self.force[row], s)
-        if self.law.limited:
-            sign = self.state[row].astype(float)
-            f = sign * np.maximum(sign * f, 0.0)
-        return f
+        return self.force_of_rows(row, (t - self.start[row]) / self.length[row])
 
 
 def mesh_dense(run: Run, mesh: str) -> MeshDense:
     """The dense output of ``mesh``: on each sample interval the quintic Hermite d(t) through
-    d, d', d'' at both ends, and F = k (d - s b) + c d'(t) from it (a quintic in t)."""
-    j = run._mesh(mesh)
-    law = recover_law(run, mesh)
+    d, d', d'' at both ends, and F = k (d - s b) + c d'(t) from it (a quintic in t; with a
+    varying stiffness, k linear in t between the samples' values: a sextic)."""
+    j = run.element_index(mesh)
+    law = contact_law(run, mesh)
     t = np.asarray(run.t, float)
     h = np.diff(t)
     if np.any(h < 0):
@@ -294,17 +259,17 @@ def mesh_dense(run: Run, mesh: str) -> MeshDense:
     D = _quintic(d[i], r[i], a[i], d[i + 1], r[i + 1], a[i + 1], hi)
     E = _quintic(d[i] - st * b, r[i], a[i], d[i + 1] - st * b, r[i + 1], a[i + 1], hi)
     rate = np.zeros_like(E)
-    rate[:, :5] = _derivative(E) / hi[:, None]
+    rate[:, :5] = _derivative(D) / hi[:, None]
     contact = (st != 0)[:, None]
-    if law.effective_stiffness is None:
-        F = law.stiffness * E + law.damping * rate
+    k0, k1 = law.stiffness[i], law.stiffness[i + 1]
+    if not law.varying:
+        F = k0[:, None] * E + law.damping * rate
     else:   # k(s) = k0 + (k1 - k0) s times E(s): one degree more
-        k0, k1 = law.effective_stiffness[i], law.effective_stiffness[i + 1]
         F = np.zeros((len(i), 7))
         F[:, :6] = k0[:, None] * E + law.damping * rate
         F[:, 1:] += (k1 - k0)[:, None] * E
     F = np.where(contact, F, 0.0)
-    return MeshDense(mesh, t[i], hi, s[i].copy(), D, F, law)
+    return MeshDense(mesh, t[i], hi, s[i].copy(), D, rate, k0, k1, F, law)
 
 
 def _real_roots(c: np.ndarray, lo: float, hi: float) -> list[float]:
@@ -324,10 +289,8 @@ def _integrals(dense: MeshDense, rows: np.ndarray, ua: np.ndarray, ub: np.ndarra
     Rows where F may change sign (Bernstein coefficients of both signs) are split at the
     real roots of F, so that 7-point Gauss-Legendre is exact on every piece."""
     c = dense.force[rows]
-    sign = dense.state[rows].astype(float)
     bern = c @ _to_bernstein(c.shape[1] - 1).T
     one_sign = np.all(bern >= 0, axis=1) | np.all(bern <= 0, axis=1)
-    limited = dense.law.limited
 
     def g(f):
         return f * f if what == "square" else (np.abs(f) if what == "abs" else f)
@@ -336,19 +299,13 @@ def _integrals(dense: MeshDense, rows: np.ndarray, ua: np.ndarray, ub: np.ndarra
     if np.any(one_sign):
         a, b = ua[one_sign], ub[one_sign]
         x = a[:, None] + (b - a)[:, None] * _GL_X[None, :]
-        f = _polyval(c[one_sign], x)
-        if limited:
-            sg = sign[one_sign][:, None]
-            f = sg * np.maximum(sg * f, 0.0)
+        f = dense.force_of_rows(rows[one_sign], x)
         out[one_sign] = (b - a) * (g(f) @ _GL_W)
     for n in np.flatnonzero(~one_sign):
         cuts = np.array([ua[n], *_real_roots(c[n], ua[n], ub[n]), ub[n]])
         a, b = cuts[:-1], cuts[1:]
         x = a[:, None] + (b - a)[:, None] * _GL_X[None, :]
-        f = _polyval(np.repeat(c[n:n + 1], len(a), axis=0), x)
-        if limited:
-            mid = _polyval(c[n:n + 1], np.array([0.5 * (a + b)]))[0]
-            f = np.where((sign[n] * mid < 0)[:, None], 0.0, f)
+        f = dense.force_of_rows(np.full(len(a), rows[n]), x)
         out[n] = float(np.sum((b - a) * (g(f) @ _GL_W)))
     return out * dense.length[rows]
 
@@ -374,9 +331,7 @@ def _peaks(dense: MeshDense, rows: np.ndarray, ua: np.ndarray, ub: np.ndarray) -
         inside = (x > ua[:, None]) & (x < ub[:, None])
         cand.extend(np.where(inside, x, ua[:, None]).T)
     x = np.stack(cand, axis=1)
-    f = _polyval(c, x)
-    if dense.law.limited:
-        f = np.maximum(dense.state[rows].astype(float)[:, None] * f, 0.0)
+    f = dense.force_of_rows(rows, x)
     return np.max(np.abs(f), axis=1) if rows.size else np.zeros(0)
 
 
@@ -518,7 +473,7 @@ def impact_impulse(run: Run, *, arct: float | None = None, v_min: float | None =
     over the tooth meshes (joint-space contacts such as valve seats are reported by name but
     not added to the total: rattle is the gear train's)."""
     settings = _settings(arct, v_min, f_min, window)
-    kinds = run.meta.get("mesh_kind") or ["tooth"] * len(run.mesh_names)
+    kinds = run.parameters.contact_kind
     values, counts = {}, {}
     for name in run.mesh_names:
         imp = _impacts(run, name, settings)

@@ -14,12 +14,28 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ResultFileError
-from .run import Run
+from .physics.contact import LAW_CODES
+from .results_v1 import derive_parameters
+from .run import Run, RunParameters, SolverStatistics
 
 FORMAT = "engine_model.run"
-_JSON_META = ("referenced_files", "omega_nominal", "window", "mesh_stiffness", "mesh_damping",
-              "mesh_law", "mesh_kind")
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2      # 2: the element parameters (RunParameters); 1 is still read
+META_KEYS = ("model_name", "model_path", "model_file", "model_sha256", "package_version",
+             "referenced_files", "window", "speed_rpm")
+_JSON_META = ("referenced_files", "window")
+_V1_PARAMETERS = ("omega_nominal", "mesh_stiffness", "mesh_damping", "mesh_law", "mesh_kind")
+
+_PARAMETERS = {  # name: (RunParameters attribute, dim, units, description)
+    "contact_kind": ("contact_kind", "mesh", "1", "tooth (a gear mesh) or contact (joint space)"),
+    "contact_law": ("contact_law", "mesh", "1", "force law: thesis or elastobacklash"),
+    "contact_stiffness": ("contact_stiffness", "mesh", "N/m", "contact stiffness k"),
+    "contact_damping": ("contact_damping", "mesh", "N s/m", "contact damping c"),
+    "contact_kvar_joint": ("contact_kvar_joint", "mesh", "1",
+                           "joint whose coordinate the stiffness factor follows, or -1"),
+    "joint_nominal_speed": ("joint_nominal_speed", "joint", "rad/s or m/s",
+                            "nominal speed of each joint"),
+}
+_VARIATION = "contact_stiffness_variation"     # group: one subgroup per varying element
 
 _SERIES = {  # name: (Run attribute, dims, units, description)
     "q": ("positions", ("time", "joint"), "rad or m (see joint_unit)", "joint coordinates"),
@@ -73,7 +89,7 @@ def _write(f, run: Run) -> None:
     for key, value in run.meta.items():
         f.attrs[key] = (json.dumps(value) if isinstance(value, (list, dict)) else
                         "" if value is None else value)
-    f.attrs["solver"] = json.dumps(run.stats, default=float)
+    f.attrs["solver"] = json.dumps(run.stats.as_dict(), default=float)
     dims = {"time": run.t, "joint": _strings(run.joint_names),
             "mesh": _strings(run.mesh_names), "load": _strings(run.load_names),
             "event": np.arange(len(run.event_t))}
@@ -97,6 +113,48 @@ def _write(f, run: Run) -> None:
         ds.attrs["long_name"] = text
         for axis, dim in enumerate(dim_names):
             ds.dims[axis].attach_scale(scales[dim])
+    _write_parameters(f, run.parameters, scales)
+
+
+def _write_parameters(f, p: RunParameters, scales: dict) -> None:
+    for name, (attr, dim, units, text) in _PARAMETERS.items():
+        data = getattr(p, attr)
+        data = (_strings(data) if attr == "contact_kind" else
+                _strings(p.law_names) if attr == "contact_law" else np.asarray(data))
+        ds = f.create_dataset(name, data=data)
+        ds.attrs["units"] = units
+        ds.attrs["long_name"] = text
+        ds.dims[0].attach_scale(scales[dim])
+    group = f.create_group(_VARIATION)
+    group.attrs["long_name"] = ("stiffness factor f(theta) of element <index>: periodic cubic "
+                                "spline, knots (rad) and coefficients (4, n), highest power first")
+    for j in np.flatnonzero(np.asarray(p.contact_kvar_joint) >= 0):
+        sub = group.create_group(str(j))
+        sub.create_dataset("knots", data=p.contact_kvar_knots[j]).attrs["units"] = "rad"
+        sub.create_dataset("coefficients", data=p.contact_kvar_coefficients[j])
+
+
+def _read_parameters(f, half_backlash: np.ndarray) -> RunParameters:
+    def text(name):
+        return tuple(s.decode() if isinstance(s, bytes) else str(s) for s in f[name][()])
+    kvar = np.asarray(f["contact_kvar_joint"][()], np.int64)
+    knots, coefficients = [None] * len(kvar), [None] * len(kvar)
+    for j in np.flatnonzero(kvar >= 0):
+        sub = f[_VARIATION][str(j)]
+        knots[j] = np.asarray(sub["knots"][()], float)
+        coefficients[j] = np.asarray(sub["coefficients"][()], float)
+    laws = text("contact_law")
+    unknown = sorted(set(laws) - set(LAW_CODES))
+    if unknown:
+        raise ValueError(f"unknown contact law '{unknown[0]}'")
+    return RunParameters(
+        contact_kind=text("contact_kind"),
+        contact_law=np.array([LAW_CODES[name] for name in laws], np.int8),
+        contact_stiffness=np.asarray(f["contact_stiffness"][()], float),
+        contact_damping=np.asarray(f["contact_damping"][()], float),
+        contact_half_backlash=np.asarray(half_backlash, float), contact_kvar_joint=kvar,
+        contact_kvar_knots=tuple(knots), contact_kvar_coefficients=tuple(coefficients),
+        joint_nominal_speed=np.asarray(f["joint_nominal_speed"][()], float))
 
 
 def _remove(tmp: str) -> None:
@@ -128,20 +186,27 @@ def load_run(path: str | Path) -> Run:
                 return tuple(s.decode() if isinstance(s, bytes) else str(s) for s in f[name][()])
             fields = {attr: np.asarray(f[name][()]) for name, (attr, *_ ) in _SERIES.items()}
             meta = {}
-            for key in ("model_name", "model_path", "model_file", "model_sha256", "package_version",
-                        "referenced_files", "omega_nominal", "window", "speed_rpm",
-                        "mesh_stiffness", "mesh_damping", "mesh_law", "mesh_kind"):
+            for key in META_KEYS:
                 if key in f.attrs:
                     value = f.attrs[key]
                     meta[key] = (json.loads(value) if key in _JSON_META else value)
                     if key == "speed_rpm":
                         meta[key] = None if value == "" else float(value)
-            return Run(t=np.asarray(f["time"][()]), joint_names=text("joint"),
+            joints = text("joint")
+            if version >= 2:
+                parameters = _read_parameters(f, fields["mesh_half_backlash"])
+            else:       # format 1: derived once, here (engine_model/results_v1.py)
+                stored = {key: json.loads(f.attrs[key]) for key in _V1_PARAMETERS
+                          if key in f.attrs}
+                parameters = derive_parameters(fields, stored, len(joints))
+            return Run(t=np.asarray(f["time"][()]), joint_names=joints,
                        joint_units=text("joint_unit"), mesh_names=text("mesh"),
                        load_names=text("load"), status=int(f.attrs["status"]),
                        message=str(f.attrs["message"]),
                        failed_mesh=str(f.attrs["failed_mesh"]) or None,
-                       stats=json.loads(f.attrs["solver"]), meta=meta, **fields)
+                       parameters=parameters,
+                       stats=SolverStatistics.from_dict(json.loads(f.attrs["solver"])),
+                       meta=meta, **fields)
     except ResultFileError:
         raise
     except (KeyError, OSError, ValueError) as exc:

@@ -10,13 +10,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from bisect import bisect_right
-
 import numpy as np
 
-from .contact import mesh_dissipated_power, mesh_force, select_flank, spring_force
+from .physics.contact import (contact_dissipated_power, contact_force, select_flank,
+                              spring_force, stiffness_variation_force)
+from .physics.loads import drive_motion, load_torques
+from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .system import System, _Kinematics
-from .tables import periodic_spline_eval, periodic_spline_slope
+
+__all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "drive_motion",
+           "element_forces", "kinematics", "load_torques", "stiffness_factors"]
 
 
 @dataclass
@@ -35,42 +38,6 @@ class Kinematic:
     def selected(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return select_flank(state, self.d, self.d_back), select_flank(state, self.rate,
                                                                       self.rate_back)
-
-
-def load_torques(sys: System, q: np.ndarray, t: np.ndarray | float = 0.0) -> np.ndarray:
-    """tau_l = scale_l * T_l(q[dof_l] - phase_l) for every load, shape (..., nload);
-    time harmonics use t (s)."""
-    out = np.empty(q.shape[:-1] + (len(sys.load_names),))
-    t = np.asarray(t, float)
-    for l in range(len(sys.load_names)):
-        theta = q[..., sys.load_angle_dof[l]] - sys.load_phase[l]
-        kind = sys.load_kind[l]
-        if kind == 0:
-            value = np.full(theta.shape, sys.load_torque[l])
-        elif kind == 1:
-            value = periodic_spline_eval(sys.load_knots[l], sys.load_coefficients[l], theta)
-        else:
-            value = np.full(theta.shape, sys.load_torque[l])
-            for order, amplitude, phase, in_time in sys.load_harmonics[l]:
-                angle = 2 * np.pi * order * t if in_time else order * theta
-                value = value + amplitude * np.cos(angle - phase)
-        out[..., l] = sys.load_scale[l] * value
-    return out
-
-
-def drive_motion(sys: System, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity and acceleration of each driven joint, shape (..., ndrive)."""
-    n = len(sys.drive_dof)
-    v = np.empty(q.shape[:-1] + (n,))
-    a = np.zeros_like(v)
-    for p in range(n):
-        theta = q[..., sys.drive_dof[p]]
-        v[..., p] = sys.drive_speed[p]
-        if sys.drive_knots[p] is not None:
-            knots, coef = sys.drive_knots[p], sys.drive_coefficients[p]
-            v[..., p] += sys.drive_scale[p] * periodic_spline_eval(knots, coef, theta)
-            a[..., p] = sys.drive_scale[p] * periodic_spline_slope(knots, coef, theta) * v[..., p]
-    return v, a
 
 
 def stiffness_factors(sys: System, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -119,29 +86,10 @@ def element_forces(sys: System, state: np.ndarray, k: Kinematic):
     d, rate = k.selected(state)
     f, f_slope = stiffness_factors(sys, k.q)
     stiffness = sys.mesh_stiffness * f
-    F = mesh_force(state, d, rate, stiffness, sys.mesh_damping, sys.mesh_half_backlash,
-                   sys.mesh_law)
+    F = contact_force(state, d, rate, stiffness, sys.mesh_damping, sys.mesh_half_backlash,
+                      sys.mesh_law)
     Fs = spring_force(state, d, stiffness, sys.mesh_half_backlash)
     return F, Fs, f, f_slope, d, rate
-
-
-class _ScalarTable:
-    """A periodic spline for one scalar angle at a time (plain Python floats: faster than
-    numpy for single values); the same formula as tables.periodic_spline_eval."""
-
-    def __init__(self, knots: np.ndarray, coefficients: np.ndarray):
-        self.k0 = float(knots[0])
-        self.period = float(knots[-1] - knots[0])
-        self.knots = [float(k) for k in knots]
-        self.c = [list(map(float, row)) for row in coefficients]
-        self.last = len(self.knots) - 2
-
-    def __call__(self, theta: float) -> tuple[float, float]:
-        u = self.k0 + (theta - self.k0) % self.period
-        i = min(max(bisect_right(self.knots, u) - 1, 0), self.last)
-        dx = u - self.knots[i]
-        c0, c1, c2, c3 = self.c[0][i], self.c[1][i], self.c[2][i], self.c[3][i]
-        return ((c0 * dx + c1) * dx + c2) * dx + c3, (3 * c0 * dx + 2 * c1) * dx + c2
 
 
 class NonFiniteDerivative(ArithmeticError):
@@ -155,34 +103,15 @@ class NonFiniteDerivative(ArithmeticError):
 class RightHandSide:
     """f(t, x) for the contact states in ``self.state`` (changed only between segments).
 
-    ``__call__`` is the lean single-state path used by the stepper; ``forces`` and
-    ``accelerations`` are the batch path used for outputs. Both use the formulas of
-    contact.py; tests check that they agree.
+    One path for the stepper (``__call__``, one state) and the outputs (``batch``, many):
+    the numpy reference forms of engine_model.physics; the compiled backend runs their
+    compiled twins (compiled/kernels.py).
     """
 
     def __init__(self, sys: System, state: np.ndarray):
         self.sys = sys
         self.nfev = 0
         self._kin = None if sys.constant_mass else _Kinematics.from_system(sys)
-        self._tables = [(_ScalarTable(sys.load_knots[l], sys.load_coefficients[l])
-                         if sys.load_kind[l] == 1 else None) for l in range(len(sys.load_names))]
-        self._drive_tables = [_ScalarTable(k, c) if k is not None else None
-                              for k, c in zip(sys.drive_knots, sys.drive_coefficients)]
-        self._constant_load = np.zeros(sys.nv)
-        for l in range(len(sys.load_names)):
-            if sys.load_kind[l] == 0:
-                self._constant_load[sys.load_dof[l]] += sys.load_scale[l] * sys.load_torque[l]
-        self._varying = [l for l in range(len(sys.load_names)) if sys.load_kind[l] != 0]
-        self._any_limited = bool(np.any(sys.mesh_law == 1))
-        self._limited = sys.mesh_law == 1
-        self._general = bool(sys.has_varying_stiffness)      # the lean path: drives, cams too
-        self._cams = [(int(j), int(sys.mesh_cam_dof[j]), float(sys.mesh_cam_scale[j]),
-                       float(sys.mesh_cam_phase[j]),
-                       _ScalarTable(sys.mesh_cam_knots[j], sys.mesh_cam_coefficients[j]))
-                      for j in np.flatnonzero(sys.mesh_cam_dof >= 0)]
-        self._drives = [(int(sys.drive_dof[p]), float(sys.drive_speed[p]),
-                         float(sys.drive_scale[p]), self._drive_tables[p])
-                        for p in range(len(sys.drive_dof))]
         self.state = state
 
     @property
@@ -192,15 +121,10 @@ class RightHandSide:
     @state.setter
     def state(self, value) -> None:
         self._state = np.array(value, np.int8)
-        sys = self.sys
-        self._on = (self._state != 0).astype(float)
-        self._shift = self._state * sys.mesh_half_backlash
-        self._k_on = self._on * sys.mesh_stiffness
-        self._c_on = self._on * sys.mesh_damping
-        back = (self._state < 0)[:, None]
-        self._G = np.where(back, sys.mesh_jacobian_back, sys.mesh_jacobian)
-        self._offset = np.where(self._state < 0, sys.mesh_offset_back, sys.mesh_offset)
-        self._drift = np.where(self._state < 0, sys.mesh_drift_back, sys.mesh_drift)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q) (the constant one when the mass does not depend on the configuration)."""
+        return self.sys.mass_matrix if self._kin is None else self._kin.mass_matrix(q)
 
     def forces(self, t, x):
         """Generalized forces and the pieces of the power balance (batch path)."""
@@ -213,8 +137,9 @@ class RightHandSide:
         for j in np.flatnonzero(sys.mesh_cam_dof >= 0):
             Q[..., sys.mesh_cam_dof[j]] -= F[..., j] * k.cam_slope[..., j]
         for j in np.flatnonzero(sys.mesh_kvar_dof >= 0):
-            delta = np.where(state[j] != 0, d[..., j] - state[j] * sys.mesh_half_backlash[j], 0.0)
-            Q[..., sys.mesh_kvar_dof[j]] -= 0.5 * sys.mesh_stiffness[j] * f_slope[..., j] * delta ** 2
+            Q[..., sys.mesh_kvar_dof[j]] -= stiffness_variation_force(
+                state[j], d[..., j], sys.mesh_stiffness[j], f_slope[..., j],
+                sys.mesh_half_backlash[j])
         b = sys.spring_dof
         vb = k.v[..., b]
         for i, dof in enumerate(b):
@@ -225,7 +150,7 @@ class RightHandSide:
             Q[..., dof] += tau[..., l]
         p_load = np.sum(tau * k.v[..., sys.load_dof], axis=-1)
         p_diss = (np.sum(sys.spring_damping * vb * vb, axis=-1)
-                  + np.sum(mesh_dissipated_power(F, Fs, rate), axis=-1))
+                  + np.sum(contact_dissipated_power(F, Fs, rate), axis=-1))
         return k, F, Q, p_load, p_diss
 
     def accelerations(self, t, x, k, Q):
@@ -267,78 +192,14 @@ class RightHandSide:
         return dx
 
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
-        dx = self._evaluate(t, x)
+        """f(t, x) of one state for a scipy stepper (the batch path); NonFiniteDerivative
+        when it is not finite."""
+        self.nfev += 1
+        dx = self.batch(t, x)
         if not np.isfinite(dx).all():
             with np.errstate(all="ignore"):
                 Q = self.forces(t, x)[2]          # name the joint whose force went bad
             bad = np.flatnonzero(~np.isfinite(Q))
             index = int(bad[0]) if bad.size else int(np.flatnonzero(~np.isfinite(dx))[0])
             raise NonFiniteDerivative(float(t), index)
-        return dx
-
-    def _evaluate(self, t: float, x: np.ndarray) -> np.ndarray:
-        self.nfev += 1
-        sys = self.sys
-        if not sys.constant_mass or self._general:
-            return self.batch(t, x)
-        nv = sys.nv
-        phi, w = x[:nv], x[nv:2 * nv]
-        q = sys.q0 + sys.omega_nominal * t + phi
-        v = sys.omega_nominal + w
-        a_p = np.zeros(len(self._drives))
-        for i, (dof, speed, scale, table) in enumerate(self._drives):
-            v[dof] = speed
-            if table is not None:
-                value, slope = table(float(q[dof]))
-                v[dof] += scale * value
-                a_p[i] = scale * slope * v[dof]
-        G = self._G
-        d = G @ phi + self._offset + self._drift * t
-        rate = G @ v
-        cam_slope = []
-        for j, dof, scale, phase, table in self._cams:
-            value, slope = table(float(q[dof]) - phase)
-            d[j] += scale * value
-            rate[j] += scale * slope * v[dof]
-            cam_slope.append(scale * slope)
-        spring = self._k_on * (d - self._shift)
-        F = spring + self._c_on * rate
-        if self._any_limited:
-            F = np.where(self._limited & (self._state > 0), np.maximum(F, 0.0),
-                         np.where(self._limited & (self._state < 0), np.minimum(F, 0.0), F))
-        Q = sys.gravity_force + self._constant_load - F @ G
-        for (j, dof, *_), slope in zip(self._cams, cam_slope):
-            Q[dof] -= F[j] * slope
-        b = sys.spring_dof
-        vb = v[b]
-        Q[b] -= sys.spring_preload + sys.spring_stiffness * q[b] + sys.spring_damping * vb
-        p_load = float(self._constant_load @ v)
-        for l in self._varying:
-            dof = sys.load_dof[l]
-            theta = float(q[sys.load_angle_dof[l]]) - sys.load_phase[l]
-            if self._tables[l] is not None:
-                value = self._tables[l](theta)[0]
-            else:
-                value = sys.load_torque[l]
-                for order, amplitude, phase, in_time in sys.load_harmonics[l]:
-                    angle = 2 * np.pi * order * t if in_time else order * theta
-                    value += amplitude * np.cos(angle - phase)
-            tau = sys.load_scale[l] * value
-            Q[dof] += tau
-            p_load += tau * float(v[dof])
-        dx = np.empty_like(x)
-        dx[:nv] = w
-        if self._drives:
-            dx[sys.drive_dof] = v[sys.drive_dof] - sys.omega_nominal[sys.drive_dof]
-            f, p = sys.free_dof, sys.drive_dof
-            a = np.empty(nv)
-            a[p] = a_p
-            a[f] = sys.free_mass_inverse @ (Q[f] - sys.free_drive_mass @ a_p)
-            dx[nv:2 * nv] = a
-            dx[nv + p] = 0.0
-            p_load += float((sys.mass_matrix[p] @ a - Q[p]) @ v[p])   # drive torque x speed
-        else:
-            dx[nv:2 * nv] = sys.mass_inverse @ Q
-        dx[2 * nv] = p_load
-        dx[2 * nv + 1] = float(sys.spring_damping @ (vb * vb)) + float((F - spring) @ rate)
         return dx

@@ -1,15 +1,20 @@
-"""A finished run: samples of every joint and mesh, contact changes, energy, statistics.
+"""A finished run: samples of every joint and contact element, contact changes, energy,
+the element parameters it ran with, statistics.
 
 A Run does not need its model any more: everything is computed once when the run ends, and
-``save``/``load_run`` write and read it as HDF5 (layout in docs/results.md).
+``save``/``load_run`` write and read it as HDF5 (layout in docs/results.md). The contact
+elements (tooth meshes, cam followers, valve seats, joint-space contacts) keep the arrays
+named ``mesh_*`` of format 1 for the users of Run; the parameters name them ``contact_*``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from .errors import NameLookupError
+from .physics.contact import LAW_NAMES
 
 FLANK_NAMES = {1: "drive", 0: "apart", -1: "back"}
 
@@ -38,6 +43,87 @@ class ContactEvents:
 
 
 @dataclass(frozen=True, eq=False)
+class RunParameters:
+    """The element parameters a run was integrated with: what the force laws of the
+    analyses (engine_model.rattle) need, so that they evaluate the solver's own law
+    (engine_model.physics.contact.contact_force) instead of refitting it. Flat arrays, one
+    entry per contact element (run order) or per joint.
+
+    ``contact_kvar_joint[j]`` >= 0: element j's stiffness is contact_stiffness[j] times the
+    periodic spline (knots rad, coefficients (4, n)) of that joint's coordinate, as in
+    System.mesh_kvar_*; -1: constant. ``derived`` is empty for parameters stored by the
+    solver, else says how they were derived when an older file was read."""
+    contact_kind: tuple[str, ...]       # "tooth" (a gear mesh) or "contact" (joint space)
+    contact_law: np.ndarray             # (ncontact,) int8: physics.contact.THESIS, ELASTOBACKLASH
+    contact_stiffness: np.ndarray       # (ncontact,) N/m (NaN: unknown, see ``derived``)
+    contact_damping: np.ndarray         # (ncontact,) N s/m
+    contact_half_backlash: np.ndarray   # (ncontact,) m: half backlash, or the clearance
+    contact_kvar_joint: np.ndarray      # (ncontact,) int: joint index, or -1
+    contact_kvar_knots: tuple           # per element: (n + 1,) rad, or None
+    contact_kvar_coefficients: tuple    # per element: (4, n), or None
+    joint_nominal_speed: np.ndarray     # (nv,) rad/s or m/s (NaN: not stored)
+    derived: str = ""
+
+    def __post_init__(self):
+        n = len(self.contact_kind)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name.startswith("contact_") and len(value) != n:
+                raise ValueError(f"RunParameters.{f.name}: {len(value)} entries for {n} "
+                                 f"contact elements")
+
+    @property
+    def law_names(self) -> tuple[str, ...]:
+        return tuple(LAW_NAMES[int(c)] for c in self.contact_law)
+
+    def __repr__(self) -> str:
+        laws = ", ".join(sorted(set(self.law_names)))
+        return (f"RunParameters({len(self.contact_kind)} contact elements ({laws}), "
+                f"{len(self.joint_nominal_speed)} joints"
+                + (f"; {self.derived}" if self.derived else "") + ")")
+
+
+@dataclass(frozen=True)
+class SolverStatistics(Mapping):
+    """What the integrator reports: which backend ran, accepted steps, right-hand-side
+    evaluations, smooth segments, contact changes, wall time (s), the settings and the
+    absolute tolerance used. Read-only mapping access (``stats["contact_changes"]``) is kept
+    for the callers of the untyped dict of format 1; ``extra`` holds keys of newer solvers."""
+    backend: str = ""
+    nsteps: int = 0
+    nfev: int = 0
+    segments: int = 0
+    contact_changes: int = 0
+    wall_time: float = 0.0
+    settings: dict = field(default_factory=dict)
+    atol_used: float = float("nan")
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, values: Mapping) -> "SolverStatistics":
+        names = {f.name for f in fields(cls)} - {"extra"}
+        known = {k: v for k, v in values.items() if k in names}
+        extra = {k: v for k, v in values.items() if k not in names}
+        return cls(**known, extra=extra)
+
+    def as_dict(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "extra"}
+        out.update(self.extra)
+        return out
+
+    def __getitem__(self, key: str):
+        if key == "extra" or key not in self.as_dict():
+            raise KeyError(key)
+        return self.as_dict()[key]
+
+    def __iter__(self):
+        return iter(self.as_dict())
+
+    def __len__(self) -> int:
+        return len(self.as_dict())
+
+
+@dataclass(frozen=True, eq=False)
 class Run:
     """Result of ``simulate``. Arrays are per sample (time axis first); at each contact change
     two samples share one time: the state before and the state after."""
@@ -63,13 +149,14 @@ class Run:
     dissipated: np.ndarray          # (nt,) J taken out by dampers
     kinetic_energy: np.ndarray      # (nt,) J
     potential_energy: np.ndarray    # (nt,) J
+    parameters: RunParameters       # the contact elements' laws and nominal speeds
     load_names: tuple[str, ...] = ()
     load_torques: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     status: int = 0
     message: str = ""
     failed_mesh: str | None = None
-    stats: dict = field(default_factory=dict)
-    meta: dict = field(default_factory=dict)
+    stats: SolverStatistics = field(default_factory=SolverStatistics)
+    meta: dict = field(default_factory=dict)    # provenance: model, version, window, speed
 
     @property
     def success(self) -> bool:
@@ -87,6 +174,10 @@ class Run:
             return self.joint_names.index(name)
         except ValueError:
             raise NameLookupError("joint", name, self.joint_names) from None
+
+    def element_index(self, name: str) -> int:
+        """Index of contact element ``name`` in the run's arrays (NameLookupError if none)."""
+        return self._mesh(name)
 
     def _mesh(self, name: str) -> int:
         try:
@@ -155,9 +246,8 @@ class Run:
     def summary(self) -> str:
         s = self.stats
         lines = [f"status: {'ok' if self.success else 'FAILED'}: {self.message}",
-                 f"simulated {self.t[0]:.6g} .. {self.t[-1]:.6g} s in {s.get('wall_time', 0):.3f} "
-                 f"s wall: {s.get('nsteps', 0)} steps, {s.get('nfev', 0)} evaluations, "
-                 f"{s.get('segments', 0)} segments"]
+                 f"simulated {self.t[0]:.6g} .. {self.t[-1]:.6g} s in {s.wall_time:.3f} "
+                 f"s wall: {s.nsteps} steps, {s.nfev} evaluations, {s.segments} segments"]
         lines.append(f"{'mesh':<16}{'changes':>9}{'impacts':>9}{'F min (N)':>14}"
                      f"{'F max (N)':>14}")
         for j, name in enumerate(self.mesh_names):

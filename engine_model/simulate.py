@@ -1,16 +1,14 @@
 """``simulate(model, t_end)``: build the flat system, integrate, and compute the outputs."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
-from .contact import mesh_potential_energy
-from .integrate import SolverSettings, Trajectory, integrate
+from .integrate import SolverSettings, integrate
 from .model import GearTrain
-from .rhs import RightHandSide, element_forces, kinematics, load_torques
 from .run import Run
-from .system import System, build_system
+from .run_assembly import assemble_run, trim  # noqa: F401  (trim: importable from here)
+from .system import build_system
 
 
 BACKENDS = ("auto", "scipy", "compiled")
@@ -107,63 +105,3 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     if check and run.status != 0:
         raise SolverError(traj.message, None, None)
     return run
-
-
-def trim(traj: Trajectory, t0: float) -> Trajectory:
-    """The trajectory from its last sample at or before t0 (s) on: both samples of a contact
-    change at that time stay, and so do the contact changes from then on. Work and
-    dissipation stay cumulative from the start of the run."""
-    import dataclasses
-    i = max(int(np.searchsorted(traj.t, t0, side="right")) - 1, 0)
-    i = int(np.searchsorted(traj.t, traj.t[i], side="left"))
-    keep = traj.event_t >= traj.t[i]
-    return dataclasses.replace(
-        traj, t=traj.t[i:], x=traj.x[i:], xdot=traj.xdot[i:], state=traj.state[i:],
-        event_t=traj.event_t[keep], event_mesh=traj.event_mesh[keep],
-        event_from=traj.event_from[keep], event_to=traj.event_to[keep],
-        event_rate=traj.event_rate[keep])
-
-
-def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
-    from . import __version__
-    nv = sys.nv
-    k = kinematics(sys, traj.t, traj.x)
-    F, _, f, _, d, rate = element_forces(sys, traj.state, k)
-    a = traj.xdot[:, nv:2 * nv].copy()
-    if len(sys.drive_dof):
-        from .rhs import drive_motion
-        a[:, sys.drive_dof] = drive_motion(sys, k.q)[1]
-    if sys.constant_mass:
-        kinetic = 0.5 * np.sum((k.v @ sys.mass_matrix) * k.v, axis=1)
-    else:
-        rhs = RightHandSide(sys, traj.state[0])
-        kinetic = np.array([0.5 * v @ rhs._kin.mass_matrix(q) @ v for q, v in zip(k.q, k.v)])
-    b = sys.spring_dof
-    potential = (np.sum(0.5 * sys.spring_stiffness * k.q[:, b] ** 2
-                        + sys.spring_preload * k.q[:, b], axis=1)
-                 + np.sum(mesh_potential_energy(traj.state, d, sys.mesh_stiffness * f,
-                                                sys.mesh_half_backlash), axis=1)
-                 - (k.q - sys.q0) @ sys.gravity_force)
-    mesh_accel = np.where(traj.state < 0, a @ sys.mesh_jacobian_back.T, a @ sys.mesh_jacobian.T)
-    for j in np.flatnonzero(sys.mesh_cam_dof >= 0):   # d(slope * v)/dt, slope' by difference
-        dof = sys.mesh_cam_dof[j]
-        mesh_accel[:, j] += k.cam_slope[:, j] * a[:, dof]
-    units = tuple("rad" if r else "m" for r in sys.joint_rotational)
-    meta = dict(model_name=model.name, model_path=model.path,
-                model_file=str(Path(model.path).resolve()), model_sha256=model.sha256,
-                referenced_files=[list(f) for f in model.referenced_files],
-                package_version=__version__, omega_nominal=sys.omega_nominal.tolist(),
-                mesh_stiffness=sys.mesh_stiffness.tolist(), mesh_damping=sys.mesh_damping.tolist(),
-                mesh_law=["elastobacklash" if code == 1 else "thesis" for code in sys.mesh_law],
-                mesh_kind=["tooth"] * len(model.meshes) + ["contact"] * len(model.contacts))
-    return Run(
-        t=traj.t, joint_names=sys.joint_names, joint_units=units, positions=k.q,
-        velocities=k.v, accelerations=a, mesh_names=sys.mesh_names, deflections=d,
-        deflection_rates=rate, deflection_accelerations=mesh_accel, forces=F, states=traj.state,
-        mesh_half_backlash=np.array(sys.mesh_half_backlash), event_t=traj.event_t,
-        event_mesh=traj.event_mesh, event_before=traj.event_from, event_after=traj.event_to,
-        event_velocity=traj.event_rate, work_in=traj.x[:, 2 * nv].copy(),
-        dissipated=traj.x[:, 2 * nv + 1].copy(), kinetic_energy=kinetic,
-        potential_energy=potential, load_names=sys.load_names,
-        load_torques=load_torques(sys, k.q, traj.t), status=traj.status, message=traj.message,
-        failed_mesh=traj.failed_mesh, stats=traj.stats, meta=meta)

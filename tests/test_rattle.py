@@ -12,7 +12,8 @@ from click.testing import CliRunner
 import engine_model as em
 from engine_model.rattle import (ARCT_DEFAULT, F_MIN_DEFAULT, V_MIN_DEFAULT, RattleError,
                                  impact_impulse, impacts, mesh_statistics, rattle_report)
-from engine_model.run import Run
+from engine_model.physics.contact import ELASTOBACKLASH, THESIS
+from engine_model.run import Run, RunParameters
 
 from conftest import URDF
 
@@ -65,6 +66,16 @@ class History:
         return t, d, r, a, s, F
 
 
+def parameters(n: int, law: int = THESIS, **replace) -> RunParameters:
+    """The parameters of n tooth meshes with this file's K, C, B."""
+    values = dict(contact_kind=("tooth",) * n, contact_law=np.full(n, law, np.int8),
+                  contact_stiffness=np.full(n, K), contact_damping=np.full(n, C),
+                  contact_half_backlash=np.full(n, B), contact_kvar_joint=np.full(n, -1),
+                  contact_kvar_knots=(None,) * n, contact_kvar_coefficients=(None,) * n,
+                  joint_nominal_speed=np.zeros(1))
+    return RunParameters(**{**values, **replace})
+
+
 def make_run(histories: list[History], names=None) -> Run:
     """A Run with the given mesh histories (all on one time axis) and zeros elsewhere."""
     parts = [h.arrays() for h in histories]
@@ -84,7 +95,7 @@ def make_run(histories: list[History], names=None) -> Run:
                event_mesh=ev[:, 1].astype(int), event_before=ev[:, 2].astype(np.int8),
                event_after=ev[:, 3].astype(np.int8), event_velocity=ev[:, 4],
                work_in=np.zeros(nt), dissipated=np.zeros(nt), kinetic_energy=np.zeros(nt),
-               potential_energy=np.zeros(nt))
+               potential_energy=np.zeros(nt), parameters=parameters(len(names)))
 
 
 def hand_integral_abs(v, q, T):
@@ -256,7 +267,8 @@ def test_limited_law_counts_only_the_push():
     s = run.states
     raw = run.forces
     limited = np.where(s > 0, np.maximum(raw, 0), np.minimum(raw, 0))
-    run = Run(**{**run.__dict__, "forces": limited})
+    run = Run(**{**run.__dict__, "forces": limited,
+                 "parameters": parameters(1, ELASTOBACKLASH)})
     imp = impacts(run, "m0", arct=5e-3)
     A, Bq, Cc = -K * Q1 / 2, K * V1 - C * Q1, C * V1
     root = (-Bq - math.sqrt(Bq * Bq - 4 * A * Cc)) / (2 * A)
@@ -265,12 +277,15 @@ def test_limited_law_counts_only_the_push():
 
 
 def test_stiffness_varying_along_the_run():
-    """A per-tooth stiffness variation k(t) = K (1 + 0.3 sin(2 pi t / 2 ms)): c comes back
-    from the impact samples, k at every sample from F, and the impulse agrees with adaptive
-    quadrature of the exact force to the accuracy of k interpolated linearly between samples
-    (samples 0.02 ms apart: (h w)^2 / 8 * 0.3 ~ 5e-5)."""
+    """A per-tooth stiffness variation k = K f(theta), f(theta) = 1 + 0.3 sin(theta), with the
+    joint turning at 2 pi per 2 ms, so k(t) = K (1 + 0.3 sin(2 pi t / 2 ms)): the dense output
+    takes k at every sample from the run's own variation table (as the solver does) and the
+    impulse agrees with adaptive quadrature of the exact force to the accuracy of k
+    interpolated linearly between samples (samples 0.02 ms apart: (h w)^2 / 8 * 0.3 ~ 5e-5;
+    the 1-degree spline of f is exact to ~1e-11, far below)."""
     from scipy.integrate import quad
-    from engine_model.rattle import recover_law
+    from engine_model.rattle import contact_law
+    from engine_model.tables import periodic_table_from_arrays
 
     def kappa(t):
         return K * (1 + 0.3 * np.sin(2 * np.pi * t / 2e-3))
@@ -282,11 +297,17 @@ def test_stiffness_varying_along_the_run():
     run = make_run([h])
     t, e = run.t, run.deflections[:, 0] - run.states[:, 0] * B
     F = np.where(run.states[:, 0] != 0, kappa(t) * e + C * run.deflection_rates[:, 0], 0.0)
-    run = Run(**{**run.__dict__, "forces": F[:, None]})
-    law = recover_law(run, "m0")
-    assert law.damping == pytest.approx(C, rel=1e-9)
-    inner = (run.states[:, 0] != 0) & (np.abs(e) > 1e-8)
-    np.testing.assert_allclose(law.effective_stiffness[inner], kappa(t[inner]), rtol=1e-8)
+    angle = np.arange(361.0)
+    values = 1 + 0.3 * np.sin(np.radians(angle))
+    values[-1] = values[0]
+    table = periodic_table_from_arrays(angle, values)
+    theta = (2 * np.pi * t / 2e-3)[:, None]
+    run = Run(**{**run.__dict__, "forces": F[:, None], "positions": theta,
+                 "parameters": parameters(1, contact_kvar_joint=np.zeros(1, int),
+                                          contact_kvar_knots=(table.knots,),
+                                          contact_kvar_coefficients=(table.coefficients,))})
+    law = contact_law(run, "m0")
+    np.testing.assert_allclose(law.stiffness, kappa(t), rtol=1e-10)
     arct = 0.2e-3
 
     def force(tau):
@@ -313,15 +334,21 @@ def test_settings_are_checked_and_reported():
         impacts(run, "nope")
 
 
-def test_stored_constants_are_used_when_they_hold():
-    from engine_model.rattle import recover_law
+def test_format_1_laws_are_derived_once_on_reading():
+    """A format-1 file stored no parameters: its values kept as attributes are used when they
+    reproduce the forces, otherwise the thesis law is fitted, and the elastobacklash law on
+    the pushing samples when the forces never pull."""
+    from engine_model.results_v1 import element_law
     run = make_run([two_impacts()])
-    stored = Run(**{**run.__dict__, "meta": dict(mesh_stiffness=[K], mesh_damping=[C],
-                                                 mesh_law=["thesis"])})
-    law = recover_law(stored, "m0")
-    assert (law.stiffness, law.damping, law.limited) == (K, C, False)
-    wrong = Run(**{**run.__dict__, "meta": dict(mesh_stiffness=[2 * K], mesh_damping=[C])})
-    assert recover_law(wrong, "m0").stiffness == pytest.approx(K, rel=1e-9)   # refitted
+    s, F, d, r = run.states[:, 0], run.forces[:, 0], run.deflections[:, 0], \
+        run.deflection_rates[:, 0]
+    assert element_law(s, F, d, r, B, (K, C, THESIS)) == (K, C, THESIS, "stored values")
+    k, c, law, how = element_law(s, F, d, r, B, (2 * K, C, THESIS))
+    assert (how, law) == ("fit", THESIS)
+    assert (k, c) == (pytest.approx(K, rel=1e-9), pytest.approx(C, rel=1e-9))
+    limited = np.where(s > 0, np.maximum(F, 0), np.minimum(F, 0))
+    k, c, law, how = element_law(s, limited, d, r, B)
+    assert (how, law) == ("fit", ELASTOBACKLASH) and k == pytest.approx(K, rel=1e-9)
 
 
 def test_forces_that_break_the_law_are_refused():
@@ -329,7 +356,7 @@ def test_forces_that_break_the_law_are_refused():
     F = run.forces.copy()
     F[F != 0] *= 1 + 1e-3 * np.sin(np.arange(np.count_nonzero(F)))   # not k e + c d'
     run = Run(**{**run.__dict__, "forces": F})
-    with pytest.raises(RattleError, match="do not follow F = k"):
+    with pytest.raises(RattleError, match="do not follow its law F = k"):
         impact_impulse(run)
 
 
@@ -412,3 +439,64 @@ def test_rattle_command(tmp_path):
     assert bad.output.strip().startswith("engine-model: error:") and "no such file" in bad.output
     bad = CliRunner().invoke(_group(), ["rattle", str(path), "--window", "0:1"])
     assert bad.exit_code == 2 and "not inside the run" in bad.output
+
+
+# --- the result file carries the parameters; format 1 still reads ---------------------------
+def as_format_1(src, dst, keep_attributes: bool) -> None:
+    """Rewrite a format-2 file as format 1 wrote it: no parameter datasets; with
+    ``keep_attributes`` the JSON attributes of the later format-1 writers (stiffness,
+    damping, law, kind, nominal speeds), without them the earliest files."""
+    import json
+    import shutil
+
+    import h5py
+    shutil.copy(src, dst)
+    with h5py.File(dst, "r+") as f:
+        p = {name: f[name][()] for name in ("contact_stiffness", "contact_damping",
+                                            "joint_nominal_speed")}
+        law = [x.decode() for x in f["contact_law"][()]]
+        kind = [x.decode() for x in f["contact_kind"][()]]
+        for name in ("contact_kind", "contact_law", "contact_stiffness", "contact_damping",
+                     "contact_kvar_joint", "joint_nominal_speed", "contact_stiffness_variation"):
+            del f[name]
+        f.attrs["format_version"] = 1
+        if keep_attributes:
+            f.attrs["mesh_stiffness"] = json.dumps(p["contact_stiffness"].tolist())
+            f.attrs["mesh_damping"] = json.dumps(p["contact_damping"].tolist())
+            f.attrs["mesh_law"] = json.dumps(law)
+            f.attrs["mesh_kind"] = json.dumps(kind)
+            f.attrs["omega_nominal"] = json.dumps(p["joint_nominal_speed"].tolist())
+
+
+def test_result_file_keeps_the_parameters_and_format_1_still_reads(tmp_path):
+    """The saved run carries the element parameters and statistics (typed), and its rattle
+    metrics are those of the run in memory exactly. A format-1 file of the same run reads
+    with parameters derived once on reading: the stored attributes (they reproduce the
+    forces), or, in the earliest files, a least-squares fit. The stored forces are the law
+    itself (F = k e + c d' to round-off), so the fit returns k and c to a few ulps times the
+    condition number of the column-scaled system (< 1e3 here): 1e-12 is a margin of 10x over
+    that bound (measured: 2e-16), and the impulse, linear in k and c, moves as little."""
+    run = em.simulate(em.load_model(URDF / "gear_pair_backlash.urdf"), 0.01)
+    path = tmp_path / "run.h5"
+    run.save(path)
+    back = em.load_run(path)
+    p, q = run.parameters, back.parameters
+    for name in ("contact_law", "contact_stiffness", "contact_damping", "contact_half_backlash",
+                 "contact_kvar_joint", "joint_nominal_speed"):
+        np.testing.assert_array_equal(getattr(q, name), getattr(p, name))
+    assert q.contact_kind == p.contact_kind == ("tooth",) and q.derived == ""
+    assert back.stats.contact_changes == back.stats["contact_changes"] == \
+        run.stats.contact_changes > 0
+    expected = impact_impulse(run)["mesh"]
+    assert impact_impulse(back)["mesh"] == expected
+    for keep, how in ((True, "stored values: 1"), (False, "fit: 1")):
+        old = tmp_path / f"v1_{keep}.h5"
+        as_format_1(path, old, keep)
+        v1 = em.load_run(old)
+        assert how in v1.parameters.derived
+        assert v1.parameters.contact_stiffness[0] == pytest.approx(p.contact_stiffness[0],
+                                                                   rel=0 if keep else 1e-12)
+        assert v1.parameters.contact_damping[0] == pytest.approx(p.contact_damping[0],
+                                                                 rel=0 if keep else 1e-12)
+        assert impact_impulse(v1)["mesh"] == pytest.approx(expected, rel=0 if keep else 1e-12)
+        assert np.all(np.isnan(v1.parameters.joint_nominal_speed)) != keep

@@ -47,14 +47,14 @@ def test_non_finite_acceleration_mid_run_is_reported(monkeypatch):
     """Inject a NaN into gear 2's acceleration after 1 ms (as an overflow would): the run
     stops there with the time and the joint, instead of a stepper looping on NaN steps."""
     from engine_model import rhs
-    original = rhs.RightHandSide._evaluate
+    original = rhs.RightHandSide.batch
 
     def faulty(self, t, x):
         dx = original(self, t, x)
         if t > 1e-3:
             dx[self.sys.nv + 3] = np.nan
         return dx
-    monkeypatch.setattr(rhs.RightHandSide, "_evaluate", faulty)
+    monkeypatch.setattr(rhs.RightHandSide, "batch", faulty)
     # the fault is injected into the Python right-hand side: the scipy path
     run = em.simulate(em.load_model(PAIR), t_end=0.01, check=False, backend="scipy")
     assert run.status == -1

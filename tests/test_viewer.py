@@ -306,7 +306,7 @@ def test_exaggeration_multiplies_the_mesh_deflection_and_keeps_the_rigid_rotatio
     sys_ = build_system(em.load_model(IDLER))
     G = sys_.mesh_jacobian
     q, q0 = run.positions, run.positions[0]
-    omega = np.asarray(run.meta["omega_nominal"])
+    omega = run.parameters.joint_nominal_speed
     rot = np.array([u == "rad" for u in run.joint_units])
     w = np.where(rot, 1.0, 0.0)
     assert np.abs(G @ omega).max() < 1e-9 * np.abs(omega).max()

@@ -564,10 +564,10 @@ def _parts(train: GearTrain, lay: _Layout, forms: dict[str, ToothForm], mean_axi
 
 
 def nominal_speeds(run: Run, train: GearTrain) -> np.ndarray:
-    """The run's nominal speeds (rad/s, run joint order): ``run.meta["omega_nominal"]``, or,
-    for runs that do not store them, the model's (``System.omega_nominal``)."""
-    stored = run.meta.get("omega_nominal")
-    if stored is not None and len(stored) == len(run.joint_names):
+    """The run's nominal speeds (rad/s, run joint order): ``run.parameters``, or, for
+    format-1 files that did not store them, the model's (``System.omega_nominal``)."""
+    stored = run.parameters.joint_nominal_speed
+    if len(stored) == len(run.joint_names) and np.all(np.isfinite(stored)):
         return np.asarray(stored, float)
     from ..system import build_system
     sys = build_system(train)

@@ -1,0 +1,150 @@
+"""Periodic cubic splines (tables of torque, speed, lift or stiffness factor vs angle) and
+the cubic Hermite extremes of the graze check.
+
+A table of one period has knots k_0 < ... < k_n (rad) and per interval i the coefficients
+c0..c3 (highest power first): y = ((c0 dx + c1) dx + c2) dx + c3, dx = u - k_i, where
+u = k_0 + mod(theta - k_0, k_n - k_0) and i = bisect_right(knots, u) - 1 clipped to
+[0, n - 1]. The numpy forms take ``knots`` (n + 1,) and ``coefficients`` (4, n); the
+compiled twin reads the knots at ``knots[ks: ks + n + 1]`` and interval i's coefficients at
+``coef[cs + 4 i: cs + 4 i + 4]`` of flat buffers (compiled/pack.py's layout).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import compiled
+
+
+def periodic_interval(knots: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Interval index i and offset dx (rad) of each angle, wrapped into the period."""
+    period = knots[-1] - knots[0]
+    u = np.mod(angle - knots[0], period)
+    i = np.clip(np.searchsorted(knots, knots[0] + u, side="right") - 1, 0, len(knots) - 2)
+    return i, knots[0] + u - knots[i]
+
+
+def periodic_spline_eval(knots: np.ndarray, coefficients: np.ndarray,
+                         angle: np.ndarray) -> np.ndarray:
+    """y(angle), in the table's units."""
+    i, dx = periodic_interval(knots, angle)
+    c = coefficients
+    return ((c[0, i] * dx + c[1, i]) * dx + c[2, i]) * dx + c[3, i]
+
+
+def periodic_spline_slope(knots: np.ndarray, coefficients: np.ndarray,
+                          angle: np.ndarray) -> np.ndarray:
+    """dy/dangle, in the table's units per rad."""
+    i, dx = periodic_interval(knots, angle)
+    c = coefficients
+    return (3 * c[0, i] * dx + 2 * c[1, i]) * dx + c[2, i]
+
+
+def periodic_spline_mean(knots: np.ndarray, coefficients: np.ndarray) -> float:
+    """Mean over one period: the exact integral of the cubic pieces,
+    sum (c0 h^4/4 + c1 h^3/3 + c2 h^2/2 + c3 h), over the period."""
+    h = np.diff(knots)
+    c = coefficients
+    integral = np.sum(c[0] * h**4 / 4 + c[1] * h**3 / 3 + c[2] * h**2 / 2 + c[3] * h)
+    return float(integral / (knots[-1] - knots[0]))
+
+
+@compiled(inline=True)
+def periodic_spline_jit(knots, ks, n, coef, cs, theta):
+    """periodic_spline_eval and periodic_spline_slope at one angle: (y, dy/dangle)."""
+    k0 = knots[ks]
+    period = knots[ks + n] - k0
+    u = theta - k0                             # np.mod(u, period), bit for bit:
+    if u < 0.0:
+        if u >= -period:                       # fmod(u, p) = u, then u + p
+            u = u + period
+        else:
+            u = np.mod(u, period)
+    elif u >= period:
+        if u < 2 * period:                     # fmod(u, p) = u - p, exact (Sterbenz)
+            u = u - period
+        else:
+            u = np.mod(u, period)
+    at = k0 + u
+    # bisect_right(knots, at) - 1 clipped to [0, n - 1]: guessed from the mean spacing
+    # (tables are mostly even grids), then walked to
+    i = int(u * n / period)
+    if i > n - 1:
+        i = n - 1
+    if i < 0:
+        i = 0
+    walked = 0
+    while i < n - 1 and knots[ks + i + 1] <= at and walked < 4:
+        i += 1
+        walked += 1
+    while i > 0 and knots[ks + i] > at and walked < 4:
+        i -= 1
+        walked += 1
+    if walked == 4:                            # an uneven grid: bisect
+        lo, hi = 0, n + 1
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if at < knots[ks + mid]:
+                hi = mid
+            else:
+                lo = mid + 1
+        i = min(max(lo - 1, 0), n - 1)
+    dx = at - knots[ks + i]
+    c = cs + 4 * i
+    c0 = coef[c]
+    c1 = coef[c + 1]
+    c2 = coef[c + 2]
+    c3 = coef[c + 3]
+    return ((c0 * dx + c1) * dx + c2) * dx + c3, (3 * c0 * dx + 2 * c1) * dx + c2
+
+
+def hermite_extremes(d0, d1, r0, r1, h):
+    """Interior max and min of the cubic Hermite through (d0, r0) and (d1, r1) on [0, h]
+    (d in m, r in m/s, h in s), and where they are (as fractions of the step; 1.0 or 0.0
+    where an end is the extreme): the graze check of the event location."""
+    a = 2 * d0 + h * r0 - 2 * d1 + h * r1
+    b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
+    c = h * r0
+    hi = np.maximum(d0, d1)
+    lo = np.minimum(d0, d1)
+    s_hi = np.where(d1 >= d0, 1.0, 0.0)
+    s_lo = 1.0 - s_hi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
+        for sign in (1.0, -1.0):
+            s = np.where(np.abs(a) > 1e-300, (-b + sign * disc) / (3 * a),
+                         np.where(np.abs(b) > 1e-300, -c / (2 * b), 0.5))
+            s = np.where((s > 0) & (s < 1), s, 0.0)
+            p = ((a * s + b) * s + c) * s + d0
+            s_hi, s_lo = np.where(p > hi, s, s_hi), np.where(p < lo, s, s_lo)
+            hi, lo = np.maximum(hi, p), np.minimum(lo, p)
+    return hi, lo, s_hi, s_lo
+
+
+@compiled()
+def hermite_extremes_jit(d0, d1, r0, r1, h):
+    """hermite_extremes for one element: (hi, lo, s_hi, s_lo)."""
+    a = 2 * d0 + h * r0 - 2 * d1 + h * r1
+    b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
+    c = h * r0
+    hi = max(d0, d1)
+    lo = min(d0, d1)
+    s_hi = 1.0 if d1 >= d0 else 0.0
+    s_lo = 1.0 - s_hi
+    disc = np.sqrt(max(b * b - 3 * a * c, 0.0))
+    for sign in (1.0, -1.0):
+        if abs(a) > 1e-300:
+            s = (-b + sign * disc) / (3 * a)
+        elif abs(b) > 1e-300:
+            s = -c / (2 * b)
+        else:
+            s = 0.5
+        if not (s > 0 and s < 1):
+            s = 0.0
+        p = ((a * s + b) * s + c) * s + d0
+        if p > hi:
+            s_hi = s
+        if p < lo:
+            s_lo = s
+        hi = max(hi, p)
+        lo = min(lo, p)
+    return hi, lo, s_hi, s_lo

@@ -1,0 +1,91 @@
+"""From an integrated trajectory to a Run: every output computed once, with the numpy
+reference forms of the physics (engine_model.physics), and the element parameters the run
+carries (RunParameters) so that no analysis needs the model or a refit."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from .integrate import Trajectory
+from .model import GearTrain
+from .physics.contact import contact_potential_energy
+from .physics.loads import drive_motion, load_torques
+from .rhs import RightHandSide, element_forces, kinematics
+from .run import Run, RunParameters, SolverStatistics
+from .system import System
+
+
+def run_parameters(model: GearTrain, sys: System) -> RunParameters:
+    """The element parameters of ``sys`` as a run stores them."""
+    def frozen(a, dtype):
+        a = np.array(a, dtype)
+        a.setflags(write=False)
+        return a
+    return RunParameters(
+        contact_kind=("tooth",) * len(model.meshes) + ("contact",) * len(model.contacts),
+        contact_law=frozen(sys.mesh_law, np.int8),
+        contact_stiffness=frozen(sys.mesh_stiffness, float),
+        contact_damping=frozen(sys.mesh_damping, float),
+        contact_half_backlash=frozen(sys.mesh_half_backlash, float),
+        contact_kvar_joint=frozen(sys.mesh_kvar_dof, np.int64),
+        contact_kvar_knots=tuple(sys.mesh_kvar_knots),
+        contact_kvar_coefficients=tuple(sys.mesh_kvar_coefficients),
+        joint_nominal_speed=frozen(sys.omega_nominal, float))
+
+
+def trim(traj: Trajectory, t0: float) -> Trajectory:
+    """The trajectory from its last sample at or before t0 (s) on: both samples of a contact
+    change at that time stay, and so do the contact changes from then on. Work and
+    dissipation stay cumulative from the start of the run."""
+    i = max(int(np.searchsorted(traj.t, t0, side="right")) - 1, 0)
+    i = int(np.searchsorted(traj.t, traj.t[i], side="left"))
+    keep = traj.event_t >= traj.t[i]
+    return dataclasses.replace(
+        traj, t=traj.t[i:], x=traj.x[i:], xdot=traj.xdot[i:], state=traj.state[i:],
+        event_t=traj.event_t[keep], event_mesh=traj.event_mesh[keep],
+        event_from=traj.event_from[keep], event_to=traj.event_to[keep],
+        event_rate=traj.event_rate[keep])
+
+
+def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
+    from . import __version__        # as before; the package's version lives in __init__
+    nv = sys.nv
+    k = kinematics(sys, traj.t, traj.x)
+    F, _, f, _, d, rate = element_forces(sys, traj.state, k)
+    a = traj.xdot[:, nv:2 * nv].copy()
+    if len(sys.drive_dof):
+        a[:, sys.drive_dof] = drive_motion(sys, k.q)[1]
+    if sys.constant_mass:
+        kinetic = 0.5 * np.sum((k.v @ sys.mass_matrix) * k.v, axis=1)
+    else:
+        rhs = RightHandSide(sys, traj.state[0])
+        kinetic = np.array([0.5 * v @ rhs.mass_matrix(q) @ v for q, v in zip(k.q, k.v)])
+    b = sys.spring_dof
+    potential = (np.sum(0.5 * sys.spring_stiffness * k.q[:, b] ** 2
+                        + sys.spring_preload * k.q[:, b], axis=1)
+                 + np.sum(contact_potential_energy(traj.state, d, sys.mesh_stiffness * f,
+                                                   sys.mesh_half_backlash), axis=1)
+                 - (k.q - sys.q0) @ sys.gravity_force)
+    mesh_accel = np.where(traj.state < 0, a @ sys.mesh_jacobian_back.T, a @ sys.mesh_jacobian.T)
+    for j in np.flatnonzero(sys.mesh_cam_dof >= 0):   # d(slope * v)/dt, slope' by difference
+        dof = sys.mesh_cam_dof[j]
+        mesh_accel[:, j] += k.cam_slope[:, j] * a[:, dof]
+    units = tuple("rad" if r else "m" for r in sys.joint_rotational)
+    meta = dict(model_name=model.name, model_path=model.path,
+                model_file=str(Path(model.path).resolve()), model_sha256=model.sha256,
+                referenced_files=[list(f) for f in model.referenced_files],
+                package_version=__version__)
+    return Run(
+        t=traj.t, joint_names=sys.joint_names, joint_units=units, positions=k.q,
+        velocities=k.v, accelerations=a, mesh_names=sys.mesh_names, deflections=d,
+        deflection_rates=rate, deflection_accelerations=mesh_accel, forces=F, states=traj.state,
+        mesh_half_backlash=np.array(sys.mesh_half_backlash), event_t=traj.event_t,
+        event_mesh=traj.event_mesh, event_before=traj.event_from, event_after=traj.event_to,
+        event_velocity=traj.event_rate, work_in=traj.x[:, 2 * nv].copy(),
+        dissipated=traj.x[:, 2 * nv + 1].copy(), kinetic_energy=kinetic,
+        potential_energy=potential, parameters=run_parameters(model, sys),
+        load_names=sys.load_names, load_torques=load_torques(sys, k.q, traj.t),
+        status=traj.status, message=traj.message, failed_mesh=traj.failed_mesh,
+        stats=SolverStatistics.from_dict(traj.stats), meta=meta)
