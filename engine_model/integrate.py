@@ -26,7 +26,8 @@ import numpy as np
 from scipy import integrate as _ivp
 from scipy.optimize import brentq
 
-from .contact import contact_state, guards
+from .physics.contact import contact_state, guards
+from .physics.tables import hermite_extremes
 from .rhs import NonFiniteDerivative, RightHandSide, kinematics
 from .system import System
 
@@ -89,28 +90,6 @@ class Trajectory:
     message: str
     failed_mesh: str | None
     stats: dict = field(default_factory=dict)
-
-
-def _hermite_extremes(d0, d1, r0, r1, h):
-    """Interior max and min of the cubic Hermite through (d0, r0) and (d1, r1) on [0, h],
-    and where they are (as fractions of the step; 1.0 where the end is the extreme)."""
-    a = 2 * d0 + h * r0 - 2 * d1 + h * r1
-    b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
-    c = h * r0
-    hi = np.maximum(d0, d1)
-    lo = np.minimum(d0, d1)
-    s_hi = np.where(d1 >= d0, 1.0, 0.0)
-    s_lo = 1.0 - s_hi
-    with np.errstate(divide="ignore", invalid="ignore"):
-        disc = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
-        for sign in (1.0, -1.0):
-            s = np.where(np.abs(a) > 1e-300, (-b + sign * disc) / (3 * a),
-                         np.where(np.abs(b) > 1e-300, -c / (2 * b), 0.5))
-            s = np.where((s > 0) & (s < 1), s, 0.0)
-            p = ((a * s + b) * s + c) * s + d0
-            s_hi, s_lo = np.where(p > hi, s, s_hi), np.where(p < lo, s, s_lo)
-            hi, lo = np.maximum(hi, p), np.minimum(lo, p)
-    return hi, lo, s_hi, s_lo
 
 
 class _Recorder:
@@ -210,9 +189,9 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
             k = kinematics(sys, t_new, x_new)
             g1, g2 = guards(rhs.state, k.d, k.d_back, half, h_hyst, switching, two)
             h = t_new - t_old
-            hi, lo, s_hi, s_lo = _hermite_extremes(k_old.d, k.d, k_old.rate, k.rate, h)
-            hib, lob, s_hib, s_lob = _hermite_extremes(k_old.d_back, k.d_back, k_old.rate_back,
-                                                       k.rate_back, h)
+            hi, lo, s_hi, s_lo = hermite_extremes(k_old.d, k.d, k_old.rate, k.rate, h)
+            hib, lob, s_hib, s_lob = hermite_extremes(k_old.d_back, k.d_back, k_old.rate_back,
+                                                      k.rate_back, h)
             e1 = np.maximum(*guards(rhs.state, hi, hib, half, h_hyst, switching, two))
             e2 = np.maximum(*guards(rhs.state, lo, lob, half, h_hyst, switching, two))
             suspect = (np.maximum(g1, g2) >= 0) | (np.maximum(e1, e2) > -margin)

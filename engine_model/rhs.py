@@ -9,6 +9,7 @@ its slot in w is unused and stays 0. Every function accepts one state (nstate,) 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -40,11 +41,30 @@ class Kinematic:
                                                                       self.rate_back)
 
 
+@dataclass(frozen=True)
+class _Layout:
+    """What the right-hand side looks up in every call, found once per System: elements
+    with a cam and with a stiffness variation, the deflection offsets, and whether every
+    spring sits on its own joint (then the spring forces go in as one indexed update)."""
+    cams: np.ndarray
+    kvars: np.ndarray
+    offset: np.ndarray
+    offset_back: np.ndarray
+    springs_distinct: bool
+
+
+@lru_cache(maxsize=16)       # System is frozen and hashed by identity
+def _layout(sys: System) -> _Layout:
+    return _Layout(np.flatnonzero(sys.mesh_cam_dof >= 0), np.flatnonzero(sys.mesh_kvar_dof >= 0),
+                   sys.mesh_offset, sys.mesh_offset_back,
+                   len(set(sys.spring_dof.tolist())) == len(sys.spring_dof))
+
+
 def stiffness_factors(sys: System, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Stiffness factor f and df/dtheta of each element (1 and 0 where constant)."""
     f = np.ones(q.shape[:-1] + (sys.nmesh,))
     slope = np.zeros_like(f)
-    for j in np.flatnonzero(sys.mesh_kvar_dof >= 0):
+    for j in _layout(sys).kvars:
         theta = q[..., sys.mesh_kvar_dof[j]]
         f[..., j] = periodic_spline_eval(sys.mesh_kvar_knots[j], sys.mesh_kvar_coefficients[j],
                                          theta)
@@ -62,12 +82,13 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
     if len(sys.drive_dof):
         vd, _ = drive_motion(sys, q)
         v[..., sys.drive_dof] = vd
-    d = phi @ sys.mesh_jacobian.T + sys.mesh_offset + sys.mesh_drift * t
+    lay = _layout(sys)
+    d = phi @ sys.mesh_jacobian.T + lay.offset + sys.mesh_drift * t
     rate = v @ sys.mesh_jacobian.T
-    d_back = phi @ sys.mesh_jacobian_back.T + sys.mesh_offset_back + sys.mesh_drift_back * t
+    d_back = phi @ sys.mesh_jacobian_back.T + lay.offset_back + sys.mesh_drift_back * t
     rate_back = v @ sys.mesh_jacobian_back.T
     slope = np.zeros(d.shape)
-    for j in np.flatnonzero(sys.mesh_cam_dof >= 0):
+    for j in lay.cams:
         theta = q[..., sys.mesh_cam_dof[j]] - sys.mesh_cam_phase[j]
         knots, coef = sys.mesh_cam_knots[j], sys.mesh_cam_coefficients[j]
         lift = sys.mesh_cam_scale[j] * periodic_spline_eval(knots, coef, theta)
@@ -121,6 +142,8 @@ class RightHandSide:
     @state.setter
     def state(self, value) -> None:
         self._state = np.array(value, np.int8)
+        self._G_active = np.where((self._state < 0)[:, None], self.sys.mesh_jacobian_back,
+                                  self.sys.mesh_jacobian)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) (the constant one when the mass does not depend on the configuration)."""
@@ -132,25 +155,29 @@ class RightHandSide:
         k = kinematics(sys, t, x)
         state = self.state
         F, Fs, f, f_slope, d, rate = element_forces(sys, state, k)
-        G_active = np.where((state < 0)[:, None], sys.mesh_jacobian_back, sys.mesh_jacobian)
-        Q = np.broadcast_to(sys.gravity_force, k.q.shape).copy() - F @ G_active
-        for j in np.flatnonzero(sys.mesh_cam_dof >= 0):
+        lay = _layout(sys)
+        Q = sys.gravity_force - F @ self._G_active
+        for j in lay.cams:
             Q[..., sys.mesh_cam_dof[j]] -= F[..., j] * k.cam_slope[..., j]
-        for j in np.flatnonzero(sys.mesh_kvar_dof >= 0):
+        for j in lay.kvars:
             Q[..., sys.mesh_kvar_dof[j]] -= stiffness_variation_force(
                 state[j], d[..., j], sys.mesh_stiffness[j], f_slope[..., j],
                 sys.mesh_half_backlash[j])
         b = sys.spring_dof
         vb = k.v[..., b]
-        for i, dof in enumerate(b):
-            Q[..., dof] -= (sys.spring_preload[i] + sys.spring_stiffness[i] * k.q[..., dof]
-                            + sys.spring_damping[i] * vb[..., i])
+        if lay.springs_distinct:
+            Q[..., b] -= sys.spring_preload + sys.spring_stiffness * k.q[..., b] \
+                + sys.spring_damping * vb
+        else:
+            for i, dof in enumerate(b):
+                Q[..., dof] -= (sys.spring_preload[i] + sys.spring_stiffness[i] * k.q[..., dof]
+                                + sys.spring_damping[i] * vb[..., i])
         tau = load_torques(sys, k.q, t)
         for l, dof in enumerate(sys.load_dof):
             Q[..., dof] += tau[..., l]
-        p_load = np.sum(tau * k.v[..., sys.load_dof], axis=-1)
-        p_diss = (np.sum(sys.spring_damping * vb * vb, axis=-1)
-                  + np.sum(contact_dissipated_power(F, Fs, rate), axis=-1))
+        p_load = (tau * k.v[..., sys.load_dof]).sum(axis=-1)
+        p_diss = ((sys.spring_damping * vb * vb).sum(axis=-1)
+                  + contact_dissipated_power(F, Fs, rate).sum(axis=-1))
         return k, F, Q, p_load, p_diss
 
     def accelerations(self, t, x, k, Q):

@@ -17,6 +17,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .errors import TableError
+from .physics.tables import (periodic_spline_eval, periodic_spline_mean,  # noqa: F401
+                             periodic_spline_slope)
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,36 +47,6 @@ class PeriodicTable:
 
     def derivative(self, angle: np.ndarray | float) -> np.ndarray:
         return periodic_spline_slope(self.knots, self.coefficients, np.asarray(angle, float))
-
-
-def _interval(knots: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    period = knots[-1] - knots[0]
-    u = np.mod(angle - knots[0], period)
-    i = np.clip(np.searchsorted(knots, knots[0] + u, side="right") - 1, 0, len(knots) - 2)
-    return i, knots[0] + u - knots[i]
-
-
-def periodic_spline_mean(knots: np.ndarray, coefficients: np.ndarray) -> float:
-    """Mean over one period of the spline with these flat coefficients: the exact integral
-    of the cubic pieces, sum (c0 h^4/4 + c1 h^3/3 + c2 h^2/2 + c3 h), over the period."""
-    h = np.diff(knots)
-    c = coefficients
-    integral = np.sum(c[0] * h**4 / 4 + c[1] * h**3 / 3 + c[2] * h**2 / 2 + c[3] * h)
-    return float(integral / (knots[-1] - knots[0]))
-
-
-def periodic_spline_eval(knots: np.ndarray, coefficients: np.ndarray,
-                         angle: np.ndarray) -> np.ndarray:
-    i, dx = _interval(knots, angle)
-    c = coefficients
-    return ((c[0, i] * dx + c[1, i]) * dx + c[2, i]) * dx + c[3, i]
-
-
-def periodic_spline_slope(knots: np.ndarray, coefficients: np.ndarray,
-                          angle: np.ndarray) -> np.ndarray:
-    i, dx = _interval(knots, angle)
-    c = coefficients
-    return (3 * c[0, i] * dx + 2 * c[1, i]) * dx + c[2, i]
 
 
 def read_periodic_table(path: Path, columns: tuple[str, str], shown: str,

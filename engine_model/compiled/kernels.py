@@ -1,8 +1,12 @@
 """The compiled hybrid integrator (numba): right-hand side, DOP853, events, recording.
 
-Everything compiled lives in this one file: numba's on-disk cache (``cache=True``, in
-``__pycache__``) is keyed on the file of each function, and a change in a helper of another
-file would not invalidate its callers' cache entries.
+The force laws, table evaluations and guards are not written here: they are the compiled
+twins (``*_jit``) of engine_model/physics, imported and inlined; this file holds what reads
+the packed model (pack.py) and the loop. numba's on-disk cache (``cache=True``) keys each
+function's entry on its own file's time stamp and bytecode only, so an edit of a physics
+twin would leave these functions' entries stale: `refresh_cache` (run on import) keeps a
+digest of engine_model/physics/*.py beside this file's cache entries and removes them when
+it differs (tests/test_physics_parity.py checks it).
 
 The arithmetic follows the Python reference line by line, so that the two paths agree to
 round-off (not to the bit: numpy's BLAS may sum in another order):
@@ -24,11 +28,23 @@ messages from them.
 """
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
+
 import numpy as np
 from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from ..physics.contact import (contact_dissipated_power_jit, contact_force_jit,
+                               guards_jit, stiffness_variation_force_jit)
+from ..physics.contact import contact_state_jit as contact_state
+from ..physics.loads import drive_motion_jit, harmonic_value_jit
+from ..physics.tables import hermite_extremes_jit as hermite_extremes
+from ..physics.tables import periodic_spline_jit
+
+PHYSICS_SOURCES = Path(__file__).resolve().parents[1] / "physics"
 
 # --- DOP853 coefficients, as scipy has them ------------------------------------------
 N_STAGES = _dop.N_STAGES                      # 12
@@ -133,54 +149,11 @@ def touch(owners):
 # --- tables ----------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def spline(F, I, tab, theta):
-    """Value and slope of periodic table ``tab`` at ``theta`` (tables.periodic_spline_*)."""
+    """Value and slope of periodic table ``tab`` at ``theta`` (physics.tables)."""
     n = I[I[TAB_NINT] + tab]
     ks = I[TAB_KNOTS] + I[I[TAB_KSTART] + tab]
-    cs = I[I[TAB_CSTART] + tab]
-    k0 = F[ks]
-    period = F[ks + n] - k0
-    u = theta - k0                             # np.mod(u, period), bit for bit:
-    if u < 0.0:
-        if u >= -period:                       # fmod(u, p) = u, then u + p
-            u = u + period
-        else:
-            u = np.mod(u, period)
-    elif u >= period:
-        if u < 2 * period:                     # fmod(u, p) = u - p, exact (Sterbenz)
-            u = u - period
-        else:
-            u = np.mod(u, period)
-    at = k0 + u
-    # the interval bisect_right(knots, at) - 1 clipped to [0, n - 1], as tables._interval:
-    # guessed from the mean spacing (tables are mostly even grids), then walked to
-    i = int(u * n / period)
-    if i > n - 1:
-        i = n - 1
-    if i < 0:
-        i = 0
-    walked = 0
-    while i < n - 1 and F[ks + i + 1] <= at and walked < 4:
-        i += 1
-        walked += 1
-    while i > 0 and F[ks + i] > at and walked < 4:
-        i -= 1
-        walked += 1
-    if walked == 4:                            # an uneven grid: bisect
-        lo, hi = 0, n + 1
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if at < F[ks + mid]:
-                hi = mid
-            else:
-                lo = mid + 1
-        i = min(max(lo - 1, 0), n - 1)
-    dx = at - F[ks + i]
-    c = I[TAB_COEF] + 4 * (cs + i)
-    c0 = F[c]
-    c1 = F[c + 1]
-    c2 = F[c + 2]
-    c3 = F[c + 3]
-    return ((c0 * dx + c1) * dx + c2) * dx + c3, (3 * c0 * dx + 2 * c1) * dx + c2
+    cs = I[TAB_COEF] + 4 * I[I[TAB_CSTART] + tab]
+    return periodic_spline_jit(F, ks, n, F, cs, theta)
 
 
 # --- kinematics and the right-hand side -------------------------------------------------
@@ -199,7 +172,7 @@ def joint_motion(F, I, t, x, w):
         tab = I[I[DRIVE_TAB] + p]
         if tab >= 0:
             value, _ = spline(F, I, tab, w[W_Q, dof])
-            speed = speed + F[I[DRIVE_SCALE] + p] * value
+            speed, _ = drive_motion_jit(speed, F[I[DRIVE_SCALE] + p], value, 0.0)
         w[W_V, dof] = speed
 
 
@@ -274,18 +247,8 @@ def rhs(F, I, state, t, x, out, w):
         if kvar >= 0:
             f, f_slope = spline(F, I, I[okvar_tab + j], w[W_Q, kvar])
         k = F[ostiff + j] * f
-        if s != 0:
-            spring = k * (d - s * F[ohalf + j])
-            force = spring + F[odamp + j] * rate
-            if I[olaw + j] == 1:
-                if s > 0:
-                    if force < 0.0:
-                        force = 0.0
-                elif force > 0.0:
-                    force = 0.0
-        else:
-            spring = 0.0
-            force = 0.0
+        force, spring = contact_force_jit(s, d, rate, k, F[odamp + j], F[ohalf + j],
+                                          I[olaw + j])
         w[W_F, j] = force
         w[W_FS, j] = spring
         w[W_D, j] = d
@@ -316,9 +279,8 @@ def rhs(F, I, state, t, x, out, w):
     for j in range(nm):
         kvar = I[okvar + j]
         if kvar >= 0:
-            s = state[j]
-            delta = w[W_D, j] - s * F[ohalf + j] if s != 0 else 0.0
-            w[W_GQ, kvar] -= 0.5 * F[ostiff + j] * w[W_KFS, j] * delta ** 2
+            w[W_GQ, kvar] -= stiffness_variation_force_jit(state[j], w[W_D, j], F[ostiff + j],
+                                                           w[W_KFS, j], F[ohalf + j])
     p_diss = 0.0
     osdof, osk, osc, osp = I[SPRING_DOF], I[SPRING_K], I[SPRING_C], I[SPRING_P]
     for i in range(I[NSPRING]):
@@ -328,7 +290,7 @@ def rhs(F, I, state, t, x, out, w):
         w[W_GQ, dof] -= (F[osp + i] + F[osk + i] * w[W_Q, dof] + c * vb)
         p_diss += c * vb * vb
     for j in range(nm):
-        p_diss += (w[W_F, j] - w[W_FS, j]) * w[W_R, j]
+        p_diss += contact_dissipated_power_jit(w[W_F, j], w[W_FS, j], w[W_R, j])
     p_load = 0.0
     oangle, ophase, okind, otab = I[LOAD_ANGLE_DOF], I[LOAD_PHASE], I[LOAD_KIND], I[LOAD_TAB]
     otorque, oscale, odof = I[LOAD_TORQUE], I[LOAD_SCALE], I[LOAD_DOF]
@@ -337,17 +299,11 @@ def rhs(F, I, state, t, x, out, w):
         kind = I[okind + l]
         if kind == 1:
             value, _ = spline(F, I, I[otab + l], theta)
+        elif kind == 2:
+            value = harmonic_value_jit(F[otorque + l], F, I[HARM], I[I[HARM_PTR] + l],
+                                       I[I[HARM_PTR] + l + 1], theta, t)
         else:
             value = F[otorque + l]
-            if kind == 2:
-                oh = I[HARM]
-                for r in range(I[I[HARM_PTR] + l], I[I[HARM_PTR] + l + 1]):
-                    order = F[oh + 4 * r]
-                    if F[oh + 4 * r + 3] != 0.0:
-                        angle = 2 * np.pi * order * t
-                    else:
-                        angle = order * theta
-                    value = value + F[oh + 4 * r + 1] * np.cos(angle - F[oh + 4 * r + 2])
         tau = F[oscale + l] * value
         dof = I[odof + l]
         w[W_GQ, dof] += tau
@@ -359,8 +315,8 @@ def rhs(F, I, state, t, x, out, w):
         a_p = 0.0
         tab = I[I[DRIVE_TAB] + p]
         if tab >= 0:
-            _, s = spline(F, I, tab, w[W_Q, dof])
-            a_p = F[I[DRIVE_SCALE] + p] * s * w[W_V, dof]
+            value, s = spline(F, I, tab, w[W_Q, dof])
+            _, a_p = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, s)
         w[W_AP, p] = a_p
         w[W_A, dof] = a_p
     nf = I[NFREE]
@@ -406,63 +362,12 @@ def rhs(F, I, state, t, x, out, w):
     return -1
 
 
-# --- contact states and guards (contact.py) --------------------------------------------
-@njit(cache=True, error_model="numpy")
-def contact_state(d, d_back, half, two):
-    if d > half:
-        return 1
-    if d_back < -half and two:
-        return -1
-    return 0
-
-
+# --- contact states and guards (physics.contact) --------------------------------------
 @njit(cache=True, error_model="numpy")
 def guard_pair(F, I, j, s, d, d_back, hyst):
-    """contact.guards for element j in state s: (first, second)."""
-    if not I[I[SWITCHING] + j]:
-        return -np.inf, -np.inf
-    b = F[I[HALF] + j]
-    if s == 0:
-        first = d - (b + hyst)
-    elif s > 0:
-        first = (b - hyst) - d
-    else:
-        first = d_back + (b - hyst)
-    if s == 0 and I[I[TWO_SIDED] + j]:
-        second = -(b + hyst) - d_back
-    else:
-        second = -np.inf
-    return first, second
-
-
-@njit(cache=True, error_model="numpy")
-def hermite_extremes(d0, d1, r0, r1, h):
-    """integrate._hermite_extremes for one element: hi, lo, s_hi, s_lo."""
-    a = 2 * d0 + h * r0 - 2 * d1 + h * r1
-    b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
-    c = h * r0
-    hi = max(d0, d1)
-    lo = min(d0, d1)
-    s_hi = 1.0 if d1 >= d0 else 0.0
-    s_lo = 1.0 - s_hi
-    disc = np.sqrt(max(b * b - 3 * a * c, 0.0))
-    for sign in (1.0, -1.0):
-        if abs(a) > 1e-300:
-            s = (-b + sign * disc) / (3 * a)
-        elif abs(b) > 1e-300:
-            s = -c / (2 * b)
-        else:
-            s = 0.5
-        if not (s > 0 and s < 1):
-            s = 0.0
-        p = ((a * s + b) * s + c) * s + d0
-        if p > hi:
-            s_hi = s
-        if p < lo:
-            s_lo = s
-        hi = max(hi, p)
-        lo = min(lo, p)
-    return hi, lo, s_hi, s_lo
+    """physics.contact.guards for element j in state s: (first, second)."""
+    return guards_jit(s, d, d_back, F[I[HALF] + j], hyst, I[I[SWITCHING] + j],
+                      I[I[TWO_SIDED] + j])
 
 
 @njit(cache=True, error_model="numpy")
@@ -1099,3 +1004,37 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     touch(owners)
     return (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
             segments)
+
+
+# --- the cache of these functions follows the physics they inline -------------------------
+def physics_digest() -> str:
+    """SHA-256 of the physics sources that the kernels inline."""
+    digest = hashlib.sha256()
+    for path in sorted(PHYSICS_SOURCES.glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def refresh_cache() -> bool:
+    """Remove this file's cache index entries if the physics changed since they were
+    written (see the module docstring); True when it removed them. The digest file sits
+    beside them (numba's cache folder for this file: __pycache__, or the user cache)."""
+    folder = Path(integrate.stats.cache_path)
+    stamp = folder / "kernels.physics-digest"
+    digest = physics_digest()
+    try:
+        if stamp.read_text() == digest:
+            return False
+    except OSError:
+        pass
+    for index in folder.glob(Path(__file__).stem + ".*.nb[ic]"):
+        index.unlink(missing_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:            # a read-only install: numba then compiles in memory anyway
+        pass
+    return True
+
+
+refresh_cache()

@@ -32,16 +32,18 @@ def harmonic_value(mean: float, harmonics, theta: np.ndarray, t: np.ndarray | fl
 
 
 @compiled(inline=True)
-def harmonic_value_jit(mean, rows, start, stop, theta, t):
-    """harmonic_value with the rows start .. stop - 1 of the flat buffer ``rows``."""
+def harmonic_value_jit(mean, rows, base, start, stop, theta, t):
+    """harmonic_value with the rows start .. stop - 1 of the flat buffer ``rows``, row r at
+    rows[base + 4 r: base + 4 r + 4]."""
     value = mean
     for r in range(start, stop):
-        order = rows[4 * r]
-        if rows[4 * r + 3] != 0.0:
+        h = base + 4 * r
+        order = rows[h]
+        if rows[h + 3] != 0.0:
             angle = 2 * np.pi * order * t
         else:
             angle = order * theta
-        value = value + rows[4 * r + 1] * np.cos(angle - rows[4 * r + 2])
+        value = value + rows[h + 1] * np.cos(angle - rows[h + 2])
     return value
 
 

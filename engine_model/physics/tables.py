@@ -19,7 +19,8 @@ def periodic_interval(knots: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray,
     """Interval index i and offset dx (rad) of each angle, wrapped into the period."""
     period = knots[-1] - knots[0]
     u = np.mod(angle - knots[0], period)
-    i = np.clip(np.searchsorted(knots, knots[0] + u, side="right") - 1, 0, len(knots) - 2)
+    i = np.searchsorted(knots, knots[0] + u, side="right") - 1
+    i = np.minimum(np.maximum(i, 0), len(knots) - 2)      # np.clip, at a third of its cost
     return i, knots[0] + u - knots[i]
 
 
