@@ -1015,11 +1015,11 @@ def physics_digest() -> str:
     return digest.hexdigest()
 
 
-def refresh_cache() -> bool:
-    """Remove this file's cache index entries if the physics changed since they were
-    written (see the module docstring); True when it removed them. The digest file sits
-    beside them (numba's cache folder for this file: __pycache__, or the user cache)."""
-    folder = Path(integrate.stats.cache_path)
+def refresh_cache(folder: Path | None = None) -> bool:
+    """Remove this file's cache entries if the physics changed since they were written (see
+    the module docstring); True when it removed them. The digest file sits beside them in
+    ``folder``: numba's cache folder for this file (__pycache__, or the user cache)."""
+    folder = Path(integrate.stats.cache_path) if folder is None else Path(folder)
     stamp = folder / "kernels.physics-digest"
     digest = physics_digest()
     try:
