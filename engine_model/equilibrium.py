@@ -38,11 +38,11 @@ import dataclasses
 
 import numpy as np
 
-from .contact import contact_state
 from .errors import EngineModelError
+from .physics.contact import contact_state
+from .physics.tables import periodic_spline_mean
 from .rhs import RightHandSide, kinematics, stiffness_factors
 from .system import System
-from .tables import periodic_spline_mean
 
 MAX_STATE_ROUNDS = 50
 MAX_NEWTON = 30
