@@ -13,8 +13,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .physics.contact import (contact_dissipated_power, contact_force, select_flank,
-                              spring_force, stiffness_variation_force)
+from .physics.contact import (cam_lift, contact_dissipated_power, contact_force,
+                              select_flank, spring_force, stiffness_variation_force)
 from .physics.loads import drive_motion, load_torques
 from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .system import System, _Kinematics
@@ -91,9 +91,10 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
     for j in lay.cams:
         theta = q[..., sys.mesh_cam_dof[j]] - sys.mesh_cam_phase[j]
         knots, coef = sys.mesh_cam_knots[j], sys.mesh_cam_coefficients[j]
-        lift = sys.mesh_cam_scale[j] * periodic_spline_eval(knots, coef, theta)
-        slope[..., j] = sys.mesh_cam_scale[j] * periodic_spline_slope(knots, coef, theta)
-        extra = slope[..., j] * v[..., sys.mesh_cam_dof[j]]
+        lift, slope[..., j], extra = cam_lift(sys.mesh_cam_scale[j],
+                                              periodic_spline_eval(knots, coef, theta),
+                                              periodic_spline_slope(knots, coef, theta),
+                                              v[..., sys.mesh_cam_dof[j]])
         d[..., j] += lift
         d_back[..., j] += lift
         rate[..., j] += extra

@@ -79,6 +79,14 @@ def test_dissipated_power_and_stiffness_variation_force(rng):
     np.testing.assert_array_equal(got, ref)
 
 
+def test_cam_lift(rng):
+    scale, value, slope, speed = (rng.normal(0, 1, N), rng.normal(0, 1e-2, N),
+                                  rng.normal(0, 5e-2, N), rng.normal(0, 200, N))
+    ref = np.array(contact.cam_lift(scale, value, slope, speed)).T
+    got = np.array([contact.cam_lift_jit(*a) for a in zip(scale, value, slope, speed)])
+    np.testing.assert_array_equal(got, ref)
+
+
 def test_guards(rng):
     e = element_samples(rng)
     hyst = 1e-12

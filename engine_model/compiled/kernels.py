@@ -37,8 +37,8 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from ..physics.contact import (contact_dissipated_power_jit, contact_force_jit,
-                               guards_jit, stiffness_variation_force_jit)
+from ..physics.contact import (cam_lift_jit, contact_dissipated_power_jit,
+                               contact_force_jit, guards_jit, stiffness_variation_force_jit)
 from ..physics.contact import contact_state_jit as contact_state
 from ..physics.loads import drive_motion_jit, harmonic_value_jit
 from ..physics.tables import hermite_extremes_jit as hermite_extremes
@@ -202,12 +202,10 @@ def element_motion(F, I, j, back, t, x, w):
     slope = 0.0
     cam = I[I[CAM_DOF] + j]
     if cam >= 0:
-        scale = F[I[CAM_SCALE] + j]
         value, s = spline(F, I, I[I[CAM_TAB] + j], w[W_Q, cam] - F[I[CAM_PHASE] + j])
-        lift = scale * value
-        slope = scale * s
+        lift, slope, extra = cam_lift_jit(F[I[CAM_SCALE] + j], value, s, w[W_V, cam])
         d += lift
-        rate += slope * w[W_V, cam]
+        rate += extra
     return d, rate, slope
 
 
@@ -588,7 +586,8 @@ def dense_deflection(F, I, Fd, y_old, t_old, h, t, j, back):
     if cam >= 0:
         q = F[I[Q0] + cam] + F[I[OMEGA] + cam] * t + dense_component(Fd, y_old, xf, cam)
         value, _ = spline(F, I, I[I[CAM_TAB] + j], q - F[I[CAM_PHASE] + j])
-        d += F[I[CAM_SCALE] + j] * value
+        lift, _, _ = cam_lift_jit(F[I[CAM_SCALE] + j], value, 0.0, 0.0)
+        d += lift
     return d
 
 

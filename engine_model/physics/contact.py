@@ -85,6 +85,23 @@ def contact_force_jit(state, d, rate, k, c, half_backlash, law):
     return force, spring
 
 
+def cam_lift(scale, value, slope, speed):
+    """A cam's share of a contact element's deflection: lift = scale T(theta - phase) (m),
+    its slope scale T'(theta - phase) (m/rad), and the rate it adds, slope * theta' (m/s),
+    from the cam table's value and slope at the cam angle and the cam joint's speed."""
+    lift = scale * value
+    cam_slope = scale * slope
+    return lift, cam_slope, cam_slope * speed
+
+
+@compiled(inline=True)
+def cam_lift_jit(scale, value, slope, speed):
+    """cam_lift of one element."""
+    lift = scale * value
+    cam_slope = scale * slope
+    return lift, cam_slope, cam_slope * speed
+
+
 def contact_potential_energy(state: np.ndarray, d: np.ndarray, k: np.ndarray,
                              half_backlash: np.ndarray) -> np.ndarray:
     """U = k (d - s b)^2 / 2 in contact, 0 apart.  [J]"""
