@@ -6,7 +6,7 @@ it, its compiled twin ``<name>_jit`` (scalars of one element: what compiled/kern
 from its loop). tests/test_physics_parity.py checks each pair against each other.
 
 - contact.py: contact-element laws (states, spring-damper and elastobacklash forces,
-  energy, dissipated power, stiffness variation, event guards);
+  energy, dissipated power, stiffness variation, cam lift, event guards);
 - tables.py: periodic cubic splines (value, slope, mean) and the cubic Hermite extremes
   of the graze check;
 - loads.py: load torques (constant, table, harmonics) and prescribed drive motion.
