@@ -17,7 +17,7 @@ from .gears import GearPair
 from .loader import load_model
 from .model import GearTrain
 from .rattle import impact_impulse, impacts, mesh_statistics, rattle_report
-from .results import load_run
+from .results import load_run, save_run
 from .run import ContactEvents, Run
 from .simulate import simulate
 from .sweep import read_summary, sweep
@@ -42,7 +42,7 @@ __all__ = [
     # read and vary a model
     "load_model", "GearTrain", "PeriodicTable",
     # simulate, keep, study
-    "simulate", "Run", "ContactEvents", "load_run", "sweep", "read_summary",
+    "simulate", "Run", "ContactEvents", "load_run", "save_run", "sweep", "read_summary",
     # analysis
     "modes", "homogeneous_response", "excitation_orders",
     "impact_impulse", "impacts", "mesh_statistics", "rattle_report",

@@ -226,16 +226,6 @@ class Run:
         return ContactEvents(mesh, self.event_t[sel], self.event_before[sel],
                              self.event_after[sel], self.event_velocity[sel])
 
-    def impact_impulse(self, **settings):
-        """Impact impulse per mesh and in total (N s); see engine_model.rattle."""
-        from .rattle import impact_impulse
-        return impact_impulse(self, **settings)
-
-    def impacts(self, mesh: str, **settings):
-        """The impacts of one mesh (time, flank, entry velocity, impulse, counted)."""
-        from .rattle import impacts
-        return impacts(self, mesh, **settings)
-
     def energy_balance_error(self) -> np.ndarray:
         """(E(t) - E(t0)) - ((W_in(t) - W_in(t0)) - (W_diss(t) - W_diss(t0))) from the first
         sample t0 on: zero up to the integration error.  [J]"""
@@ -260,7 +250,3 @@ class Run:
             lines.append(f"{name:<16}{self.positions[-1, i]:>14.8g} {u:<4}"
                          f"{self.velocities[-1, i]:>14.8g} {u}/s")
         return "\n".join(lines)
-
-    def save(self, path) -> None:
-        from .results import save_run
-        save_run(self, path)

@@ -15,6 +15,7 @@ from .physics.loads import drive_motion, load_torques
 from .rhs import RightHandSide, element_forces, kinematics
 from .run import Run, RunParameters, SolverStatistics
 from .system import System
+from .version import __version__
 
 
 def run_parameters(model: GearTrain, sys: System) -> RunParameters:
@@ -50,7 +51,6 @@ def trim(traj: Trajectory, t0: float) -> Trajectory:
 
 
 def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
-    from . import __version__        # as before; the package's version lives in __init__
     nv = sys.nv
     k = kinematics(sys, traj.t, traj.x)
     F, _, f, _, d, rate = element_forces(sys, traj.state, k)

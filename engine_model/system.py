@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import LAW_CODES
+from .physics.contact import LAW_CODES
 from .errors import ModelError
 from .geometry import Fail, train_geometry
 from .kinematics import BodyTree, pinocchio_configuration, rotation_joint  # noqa: F401

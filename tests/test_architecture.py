@@ -21,12 +21,14 @@ PACKAGE = ROOT / "engine_model"
 # longest prefix wins.
 LAYERS = [
     ("base", ["errors", "atomic", "xmlsafe", "paths", "gears", "gear_fit", "version"]),
+    # pure laws of arrays (numpy and numba twins); they know no System, so any layer may use them
+    ("laws", ["physics", "physics.contact", "physics.tables", "physics.jit", "physics.journal"]),
     ("description", ["model", "tables", "attributes", "absorber"]),
     ("reader", ["elements", "kinematics", "geometry", "loader", "spec"]),
     ("system", ["system"]),
-    ("physics", ["physics", "contact", "rhs", "compiled.pack", "compiled.kernels"]),
+    ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium"]),
-    ("run", ["run", "results", "simulate", "export"]),
+    ("run", ["run", "results", "results_v1", "run_assembly", "simulate", "export"]),
     ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots"]),
     ("studies", ["sweep", "study", "sweep_plots", "reference_engine"]),
     ("interface", ["viewer", "cli", "__main__"]),

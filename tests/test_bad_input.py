@@ -280,7 +280,7 @@ def test_hdf5_that_is_not_ours(tmp_path):
 def test_truncated_hdf5(tmp_path):
     run = em.simulate(em.load_model(ROOT / "urdf" / SRC), t_end=1e-3)
     path = tmp_path / "run.h5"
-    run.save(path)
+    em.save_run(run, path)
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
     code, out, err = cli("plot", path)

@@ -201,7 +201,7 @@ def test_follower_lifts_off_above_the_lift_off_speed(tree):
     assert len(ev) >= 2 and ev.after[0] == 0                  # leaves the cam first
     theta = np.mod(run.q("cam_rot")[np.searchsorted(run.t, ev.t[0])], 2 * np.pi)
     assert 0.2 * BETA < theta < 0.8 * BETA                     # around the nose
-    rattle = run.impact_impulse(v_min=0.0, f_min=0.0)
+    rattle = em.impact_impulse(run, v_min=0.0, f_min=0.0)
     assert rattle["lobe"] > 0 and rattle["total"] == 0.0       # contacts are not gear rattle
     assert np.abs(run.energy_balance_error()).max() <= 1e-6 * np.abs(run.work_in).max() + 1e-9
 

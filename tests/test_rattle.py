@@ -425,7 +425,7 @@ def test_rattle_command(tmp_path):
     from engine_model.cli import main
     run = em.simulate(em.load_model(URDF / "gear_pair_backlash.urdf"), 0.01)
     path = tmp_path / "pair.h5"
-    run.save(path)
+    em.save_run(run, path)
     result = CliRunner().invoke(main, ["rattle", str(path), "--arct", "1e-4", "--window",
                                            "0:0.005", "--impacts"])
     assert result.exit_code == 0, result.output
@@ -478,7 +478,7 @@ def test_result_file_keeps_the_parameters_and_format_1_still_reads(tmp_path):
     that bound (measured: 2e-16), and the impulse, linear in k and c, moves as little."""
     run = em.simulate(em.load_model(URDF / "gear_pair_backlash.urdf"), 0.01)
     path = tmp_path / "run.h5"
-    run.save(path)
+    em.save_run(run, path)
     back = em.load_run(path)
     p, q = run.parameters, back.parameters
     for name in ("contact_law", "contact_stiffness", "contact_damping", "contact_half_backlash",

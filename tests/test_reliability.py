@@ -167,7 +167,7 @@ def test_common_scaling_of_masses_stiffnesses_and_loads_leaves_the_motion(tree):
     np.testing.assert_allclose(b.event_t, a.event_t, rtol=0, atol=1e-9)
     # forces x 1000, compared through the dense output (sampled peaks depend on where the
     # steps fall, and the scaled run's error norm sees its energies 1000 times larger)
-    ia, ib = a.impact_impulse(), b.impact_impulse()
+    ia, ib = em.impact_impulse(a), em.impact_impulse(b)
     for mesh in base.mesh_names:
         assert ib[mesh] == pytest.approx(1000 * ia[mesh], rel=1e-5)
 
@@ -176,7 +176,7 @@ def test_common_scaling_of_masses_stiffnesses_and_loads_leaves_the_motion(tree):
 def test_result_files_hold_no_pickles(tmp_path):
     run = em.simulate(em.load_model(PAIR), t_end=0.01)
     path = tmp_path / "run.h5"
-    run.save(path)
+    em.save_run(run, path)
     kinds = set()
 
     def visit(name, obj):

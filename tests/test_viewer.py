@@ -37,7 +37,7 @@ CHROMIUM = Path("/usr/bin/chromium")
 def idler_run(tmp_path_factory):
     """A 0.1 s run of the thesis' gear1 - idler - gear3 train, saved and read back."""
     path = tmp_path_factory.mktemp("viewer") / "idler.h5"
-    em.simulate(em.load_model(IDLER), t_end=0.1).save(path)
+    em.save_run(em.simulate(em.load_model(IDLER), t_end=0.1), path)
     return em.load_run(path)
 
 
@@ -530,7 +530,7 @@ def _start_cli(args: list[str]):
 def test_play_command_serves_on_loopback_and_the_page_shows_the_gears(
         idler_run, chromium, tmp_path) -> None:
     result = tmp_path / "run.h5"
-    idler_run.save(result)
+    em.save_run(idler_run, result)
     proc, url, port, _ = _start_cli([str(result), "--port", "0", "--window", "0:0.05",
                                      "--exaggerate", "30"])
     try:

@@ -33,7 +33,7 @@ def main(out: Path) -> None:
         run = em.simulate(model, t_end=t_end)
         wall = time.perf_counter() - start
         path = out / f"{stem}.h5"
-        run.save(path)
+        em.save_run(run, path)
         window = (0.1, 0.2) if file.startswith("idler") else None
         pngs = plot_run(run, out, window=window, stem=stem)
         print(f"== {stem}: {t_end} s simulated in {wall:.2f} s wall")

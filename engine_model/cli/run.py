@@ -45,6 +45,7 @@ def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, ato
              max_step, backend, output_rate, output, allow_outside) -> None:
     """Simulate MODEL and write the run to OUTPUT (HDF5)."""
     from ..atomic import check_writable
+    from ..results import save_run
     from ..simulate import simulate as run_simulation
     train = _model(model, allow_outside)
     check_writable(Path(output))         # a run that cannot be saved is not computed
@@ -53,7 +54,7 @@ def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, ato
     run = run_simulation(train, t_end=t_end, speed_rpm=speed_rpm, cycles=cycles, settle=settle,
                          initial=initial, record=record, rtol=rtol, atol=atol, method=method,
                          max_step=max_step, backend=backend, output_rate=output_rate)
-    run.save(output)
+    save_run(run, output)
     click.echo(run.summary())
     click.echo(f"wrote {click.format_filename(output)}")   # shown even if not UTF-8
 

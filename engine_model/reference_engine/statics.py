@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from engine_model.contact import contact_state
+from engine_model.physics.contact import contact_state
 from engine_model.loader import load_model
 from engine_model.rhs import RightHandSide, kinematics
 from engine_model.system import build_system

@@ -172,8 +172,9 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
     record = dict(case_id=job["case_id"], attempt=job["attempt"], pid=os.getpid())
     limit = job["timeout"]
     try:
-        from ..version import __version__
+        from ..results import save_run
         from ..simulate import simulate
+        from ..version import __version__
         if job["version"] != __version__:
             raise SweepError(f"worker runs engine_model {__version__}, the sweep "
                              f"{job['version']}")
@@ -208,7 +209,7 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
         record["case_meta"] = json.loads(json.dumps(case_meta))
         with tempfile.TemporaryDirectory(prefix="engine-model-case-") as tmp:
             path = Path(tmp) / "case.h5"
-            run.save(path)
+            save_run(run, path)
             seal(path)
             data = path.read_bytes()
         record.update(status="ok" if run.status == 0 else "failed",
