@@ -15,6 +15,13 @@ Contract (in the manner of scipy's OdeSolver):
 5. More than ``chatter_limit`` changes of one mesh within ``chatter_window`` seconds, a step
    size underflow or a non-finite state end the run with status -1 and a message naming the
    time and the mesh.
+6. A right-hand side is non-finite when a value is inf or NaN, or when it is so large that
+   the error control cannot scale it (|f_i| / (atol + rtol |x_i|) overflows: every step is
+   then rejected down to a step-size underflow). Before reporting an underflow the loop looks
+   at f, so that both backends name such a run a non-finite acceleration, whichever of the
+   two the rounding of the stage sums meets first.
+7. ``abort`` (a numpy int8 array of length 1, or None) is read before every step; another
+   thread sets it to 1 to end the run with status -1 and the message ``ABORTED``.
 """
 from __future__ import annotations
 
@@ -33,6 +40,7 @@ from .system import System
 METHODS = {"DOP853": _ivp.DOP853, "RK45": _ivp.RK45, "RK23": _ivp.RK23,
            "Radau": _ivp.Radau, "BDF": _ivp.BDF, "LSODA": _ivp.LSODA}
 _SAMPLES = np.linspace(0.0, 1.0, 9)[1:]
+ABORTED = "aborted at t = {t:.9g} s"   # stats["aborted_at"] holds t
 
 
 @dataclass(frozen=True)
@@ -141,7 +149,20 @@ class _Recorder:
         self.state.append(np.array(state, np.int8))
 
 
-def integrate(sys: System, t_start: float, t_end: float, settings: SolverSettings) -> Trajectory:
+def unscalable_derivative(f: np.ndarray, x: np.ndarray, nv: int, rtol: float,
+                          atol: float) -> int:
+    """The first component whose derivative the error control cannot scale (f_i over
+    atol + rtol |x_i| not finite), accelerations first, then speeds, then the energies;
+    -1 if none (principle 6)."""
+    with np.errstate(all="ignore"):
+        scaled = f / (atol + rtol * np.abs(x))
+    order = np.r_[nv:2 * nv, 0:nv, 2 * nv:len(f)]
+    bad = order[~np.isfinite(scaled[order])]
+    return int(bad[0]) if bad.size else -1
+
+
+def integrate(sys: System, t_start: float, t_end: float, settings: SolverSettings,
+              abort: np.ndarray | None = None) -> Trajectory:
     settings.check()
     wall = _time.perf_counter()
     method = METHODS[settings.method]
@@ -171,7 +192,7 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
     events: list[tuple[float, int, int, int, float]] = []
     recent = [deque(maxlen=settings.chatter_limit) for _ in range(sys.nmesh)]
     status, message, failed_mesh = 0, "reached t_end", None
-    nsteps, segments = 0, 1
+    nsteps, segments, aborted_at = 0, 1, None
 
     def step_cap(k):
         free = switching & two & (rhs.state == 0)
@@ -193,11 +214,19 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
             if nsteps >= settings.max_steps:
                 status, message = -1, f"more than {settings.max_steps} steps"
                 break
+            if abort is not None and abort[0]:
+                status, message = -1, ABORTED.format(t=solver.t)
+                aborted_at = float(solver.t)
+                break
             solver.max_step = step_cap(k)
             t_old, k_old = solver.t, k
             step_message = solver.step()
             nsteps += 1
             if solver.status == "failed":
+                f_now = solver.f if hasattr(solver, "f") else rhs(solver.t, solver.y)
+                bad = unscalable_derivative(f_now, solver.y, sys.nv, settings.rtol, atol)
+                if bad >= 0:
+                    raise NonFiniteDerivative(float(solver.t), bad)
                 status, message = -1, f"step failed at t = {solver.t:.9g} s: {step_message}"
                 break
             t_new, x_new = solver.t, solver.y
@@ -261,6 +290,8 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
     stats = dict(nsteps=nsteps, nfev=rhs.nfev, segments=segments, contact_changes=len(events),
                  wall_time=_time.perf_counter() - wall, settings=asdict(settings),
                  atol_used=atol)
+    if aborted_at is not None:
+        stats["aborted_at"] = aborted_at
     return Trajectory(
         t=np.array(rec.t), x=np.array(rec.x), xdot=np.array(rec.xdot),
         state=np.array(rec.state).reshape(len(rec.t), sys.nmesh),

@@ -1,6 +1,9 @@
 """``simulate(model, t_end)``: build the flat system, integrate, and compute the outputs."""
 from __future__ import annotations
 
+import contextlib
+import numbers
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +40,7 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
              max_step: float = np.inf, backend: str = "auto", check: bool = True,
              speed_rpm: float | None = None, cycles: float | None = None, settle: float = 0.0,
              window: tuple[float, float] | None = None, record: str = "all",
-             initial: str = "file", **settings) -> Run:
+             initial: str = "file", time_limit: float | None = None, **settings) -> Run:
     """Integrate ``model`` from ``t_start`` to ``t_end`` (s) and return a Run.
 
     For engine models (one drive): ``speed_rpm`` runs the drive at that speed (its {rpm}
@@ -58,9 +61,15 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     "all" keeps every sample; "window" drops the samples and contact changes before the
     measured window (the settling cycles), keeping the last sample before it. With
     ``check`` a failed run raises SolverError; otherwise the partial Run is returned with
-    ``status == -1`` and its message.
+    ``status == -1`` and its message. ``time_limit`` (wall seconds of the integration) ends
+    it before the next step after that time, on either backend, with the message
+    "time limit of T s exceeded at t = ... s".
     """
     from .errors import EngineModelError, SolverError
+    if time_limit is not None and (isinstance(time_limit, bool) or not (
+            isinstance(time_limit, numbers.Real) and 0 < time_limit < np.inf)):
+        raise EngineModelError(f"time_limit must be a positive finite number of seconds, "
+                               f"got {time_limit!r}")
     if speed_rpm is not None:
         model = model.with_speed(speed_rpm)
     if cycles is not None:
@@ -93,12 +102,16 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
         sys = static_start(sys, float(t_start))
     elif initial != "file":
         raise EngineModelError(f"unknown initial '{initial}'; choose 'file' or 'static'")
-    if backend == "compiled":
-        from .compiled import integrate_compiled
-        traj = integrate_compiled(sys, float(t_start), float(t_end), options)
-    else:
-        traj = integrate(sys, float(t_start), float(t_end), options)
-        traj.stats.setdefault("backend", "scipy")
+    with abort_after(time_limit) as abort:
+        if backend == "compiled":
+            from .compiled import integrate_compiled
+            traj = integrate_compiled(sys, float(t_start), float(t_end), options, abort)
+        else:
+            traj = integrate(sys, float(t_start), float(t_end), options, abort)
+            traj.stats.setdefault("backend", "scipy")
+    if "aborted_at" in traj.stats:
+        traj.message = (f"time limit of {time_limit:g} s exceeded at t = "
+                        f"{traj.stats['aborted_at']:.9g} s")
     if record == "window" and window is not None:
         traj = trim(traj, window[0])
     run = assemble_run(model, sys, traj)
@@ -107,6 +120,23 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     if check and run.status != 0:
         raise SolverError(traj.message, None, None)
     return run
+
+
+@contextlib.contextmanager
+def abort_after(seconds: float | None):
+    """An abort flag for the integrators (integrate.py principle 7) that a timer thread sets
+    after ``seconds`` of wall time (None: never). A flag, because the compiled loop runs
+    without the GIL, where no Python exception reaches it."""
+    flag = np.zeros(1, np.int8)
+    timer = None if seconds is None else threading.Timer(float(seconds), flag.fill, (1,))
+    if timer is not None:
+        timer.daemon = True
+        timer.start()
+    try:
+        yield flag
+    finally:
+        if timer is not None:
+            timer.cancel()
 
 
 def trim(traj: Trajectory, t0: float) -> Trajectory:

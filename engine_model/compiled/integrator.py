@@ -17,7 +17,7 @@ from dataclasses import asdict
 import numpy as np
 
 from ..errors import EngineModelError
-from ..integrate import SolverSettings, Trajectory, integrate
+from ..integrate import ABORTED, SolverSettings, Trajectory, integrate
 from ..system import System
 from . import kernels
 from .pack import pack
@@ -28,15 +28,21 @@ FALLBACK_NOTE = ("scipy (the compiled backend's fallback: the mass matrix depend
 _EPS = np.finfo(float).eps
 
 
-def integrate_compiled(sys: System, t_start: float, t_end: float,
-                       settings: SolverSettings) -> Trajectory:
-    """Integrate ``sys`` from ``t_start`` to ``t_end`` (s) as integrate.integrate does."""
+def integrate_compiled(sys: System, t_start: float, t_end: float, settings: SolverSettings,
+                       abort: np.ndarray | None = None) -> Trajectory:
+    """Integrate ``sys`` from ``t_start`` to ``t_end`` (s) as integrate.integrate does;
+    ``abort`` as there (a numpy int8 array of length 1 that another thread may set to 1:
+    the compiled loop runs without the GIL, so only such a flag can stop it)."""
     settings.check()
+    if abort is None:
+        abort = np.zeros(1, np.int8)
+    elif not (isinstance(abort, np.ndarray) and abort.dtype == np.int8 and abort.shape == (1,)):
+        raise EngineModelError("abort must be a numpy int8 array of length 1")
     if settings.method != "DOP853":
         raise EngineModelError(f"the compiled backend supports method 'DOP853' only, got "
                                f"'{settings.method}'; use backend 'scipy' for other methods")
     if not sys.constant_mass:
-        traj = integrate(sys, t_start, t_end, settings)
+        traj = integrate(sys, t_start, t_end, settings, abort)
         traj.stats["backend"] = FALLBACK_NOTE
         return traj
     wall = _time.perf_counter()
@@ -60,7 +66,7 @@ def integrate_compiled(sys: System, t_start: float, t_end: float,
         F, I, np.ascontiguousarray(sys.initial_state(), dtype=np.float64),
         float(t_start), float(t_end), float(rtol), float(atol), float(settings.max_step),
         float(h_hyst), float(settings.step_cap_fraction), int(settings.chatter_limit),
-        float(settings.chatter_window), int(settings.max_steps), float(spacing))
+        float(settings.chatter_window), int(settings.max_steps), float(spacing), abort)
     if status == kernels.INITIAL_NON_FINITE:
         raise EngineModelError(f"the initial state gives a non-finite acceleration "
                                f"(joint '{sys.joint_names[fail_index]}')")
@@ -79,6 +85,8 @@ def integrate_compiled(sys: System, t_start: float, t_end: float,
     elif status == kernels.NON_FINITE_RHS:
         message = (f"non-finite acceleration at t = {fail_t:.9g} s (joint "
                    f"'{sys.joint_names[fail_index]}')")
+    elif status == kernels.ABORTED:
+        message = ABORTED.format(t=fail_t)
     elif status == kernels.CHATTER:
         message = (f"contact chatter at t = {fail_t:.9g} s on mesh "
                    f"'{sys.mesh_names[fail_index]}': {settings.chatter_limit} contact "
@@ -88,6 +96,8 @@ def integrate_compiled(sys: System, t_start: float, t_end: float,
     stats = dict(nsteps=int(nsteps), nfev=int(nfev), segments=int(segments),
                  contact_changes=len(ev), wall_time=_time.perf_counter() - wall,
                  settings=asdict(settings), atol_used=atol, backend="compiled")
+    if status == kernels.ABORTED:
+        stats["aborted_at"] = float(fail_t)
     return Trajectory(
         t=t, x=x, xdot=xdot, state=state.reshape(len(t), sys.nmesh),
         event_t=ev[:, 0].copy(), event_mesh=ev[:, 1].astype(int),

@@ -53,6 +53,7 @@ SAMPLES = np.linspace(0.0, 1.0, 9)[1:]        # integrate._SAMPLES
 
 # status codes of `integrate` (messages are written by the Python wrapper)
 OK, MAX_STEPS, STEP_FAILED, NON_FINITE, CHATTER, NON_FINITE_RHS, INITIAL_NON_FINITE = range(7)
+ABORTED = 7
 
 # --- the packed model: two flat buffers (see pack.py) ----------------------------------
 # I[0:8]: counts; I[8 + k]: where field k starts (in F for the float fields, in I for the
@@ -873,13 +874,26 @@ def copy(src, dst):
 
 
 # --- the hybrid loop -------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def unscalable_derivative(f, y, nv, rtol, atol):
+    """integrate.unscalable_derivative: the first component (accelerations, then speeds,
+    then the energies) whose f over atol + rtol |y| is not finite, or -1."""
+    n = y.shape[0]
+    for k in range(n):
+        i = nv + k if k < nv else (k - nv if k < 2 * nv else k)
+        if not np.isfinite(f[i] / (atol + rtol * abs(y[i]))):
+            return i
+    return -1
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fraction,
-              chatter_limit, chatter_window, max_steps, spacing):
+              chatter_limit, chatter_window, max_steps, spacing, abort):
     """integrate.integrate in one compiled loop. Returns the recorded samples (buffers and
     their count), the events (t, mesh, from, to, rate; buffer and count), the status, the
     failure's time and index (a mesh for CHATTER, else a joint), the mesh that chattered
-    (-1: none) and the counts nsteps, nfev, segments."""
+    (-1: none) and the counts nsteps, nfev, segments. ``abort[0]`` set to non-zero by
+    another thread ends the loop before its next step with ABORTED."""
     F = borrowed(F_in)                         # the caller owns F_in and I_in
     I = borrowed(I_in)
     nv = I[NV]
@@ -959,6 +973,10 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         if nsteps >= max_steps:
             status = MAX_STEPS
             break
+        if abort[0] != 0:
+            status = ABORTED
+            fail_t = t
+            break
         cap_now = step_cap(F, I, state, kin[cur], cap_fraction, max_step)
         t_old = t
         copy(y, y_old)
@@ -972,6 +990,9 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         if code == STEP_FAILED:
             status = STEP_FAILED
             fail_t = t
+            bad = unscalable_derivative(f, y, nv, rtol, atol)
+            if bad >= 0:                       # integrate.py principle 6
+                status, fail_index = NON_FINITE_RHS, bad % nv
             break
         t = t_new
         copy(y_new, y)
