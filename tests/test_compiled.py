@@ -1,18 +1,44 @@
 """The compiled backend (engine_model.compiled, issue 7) against the scipy path.
 
 The scipy path (integrate.py) is the reference. At matched tolerances the two must agree on
-every shipped model: the same contact changes (mesh, from, to) at the same times, and the
-final state within 1e-8 relative. They are compared at rtol 1e-10: both paths take their
-accept/reject and graze decisions from error estimates that differ at round-off, so at
-rtol 1e-6 one decision can flip and the answers then differ by the size of the integration
-error itself (docs/performance.md shows the numbers; the scipy path differs from itself as
-much when its right-hand side is summed in another order).
+every shipped model: the same contact changes (mesh, from, to), and the compiled run as
+accurate as the scipy run. Why the margins are what they are (issue 13):
+
+- The two paths compute the same DOP853 steps, but not with the same rounding: numba's
+  loop is plain IEEE arithmetic in program order (no FMA contraction, no reassociation:
+  NUMBA_CPU_NAME=generic gives bit-for-bit the same runs here), while numpy's stage sums go
+  through BLAS kernels chosen by the CPU (OPENBLAS_CORETYPE Haswell, Sandybridge and Prescott
+  on one machine give three different scipy runs).
+- The controller's decisions come from an error estimate that is a difference of stages of
+  size rtol |x|, computed with round-off eps |x|: it is uncertain by eps/rtol (2e-6 at rtol
+  1e-10), so the step sizes differ from the first step on and accept/reject decisions flip.
+  After that the two runs are two independent error-controlled solutions of one problem,
+  each in error by the system's global error at rtol, G rtol, and their difference is of
+  that size, not of the round-off. G depends on the system and the span: measured against
+  a solution at rtol/10, G = 0.04 .. 4 for the shipped models, 7 .. 51 for the timing
+  train and 48 .. 490 for the geared pair below (the 490 with Prescott's BLAS), which is
+  why a fixed 1e-8 held on one CPU and failed on another (geared pair: 1.2e-8 with
+  Haswell's BLAS, 3.1e-8 with Prescott's).
+- So each test measures G on the spot: ``reference`` integrates at rtol/10 (on the compiled
+  path, fast; why that is no blind spot: ``assert_same_run``), and the two runs' errors
+  E_a, E_b against it must lie within a factor SPREAD of each other, E <= SPREAD max(E',
+  rtol). The floor rtol is one step's allowed relative error: below it a run sits at its
+  round-off floor or is lucky (E_a 3.6e-12 at rtol 1e-10 on the idler with Sandybridge's
+  BLAS, 2.1e-11 with Haswell's). SPREAD: the global error of one and the same code scatters
+  between step sequences by up to 10x (E_a over the three BLAS kernels: geared pair
+  4.8e-9 .. 4.9e-8, idler 3.6e-12 .. 2.1e-11, gear_pair_linear 1.6e-11 .. 1.0e-10), and
+  max(E_a, E_b) / max(min(E_a, E_b), rtol) was at most 5.6 (timing train, Prescott) over
+  the 7 models x 3 kernels; SPREAD = 30 is three times the scatter. Event times likewise,
+  with the floor rtol x span.
+- What this still catches (checked by hand, issue 13; the perturbations were not
+  committed): see ``test_compiled_agrees_with_scipy_on_every_shipped_model``.
 """
 from __future__ import annotations
 
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -58,17 +84,36 @@ def speed_error(sys_, a, b) -> float:
     return float(np.max(np.abs(va - vb) / np.maximum(np.abs(va), 1.0)))
 
 
-def assert_same_run(sys_, a, b, *, event_dt=1e-9, tol=1e-8):
-    assert a.status == b.status == 0, (a.message, b.message)
-    assert a.stats["contact_changes"] == b.stats["contact_changes"]
-    np.testing.assert_array_equal(a.event_mesh, b.event_mesh)
-    np.testing.assert_array_equal(a.event_from, b.event_from)
-    np.testing.assert_array_equal(a.event_to, b.event_to)
-    if len(a.event_t):
-        assert np.abs(a.event_t - b.event_t).max() <= event_dt
+SPREAD = 30      # module docstring: the scatter of global errors between step sequences
+
+
+def reference(sys_, t_end, rtol):
+    """The run at rtol / 10, on the compiled path (the scipy path takes 40 s for it on the
+    idler): its own error is 10 times smaller where truncation dominates, and at the
+    round-off floor (below about rtol) where it does not."""
+    return integrate_compiled(sys_, 0.0, t_end, SolverSettings(rtol=rtol / 10))
+
+
+def assert_same_run(sys_, a, b, ref, rtol):
+    """a (scipy) and b (compiled) at rtol against ref: the same contact changes, and errors
+    E_a, E_b against ref within a factor SPREAD of each other or both below SPREAD rtol
+    (module docstring). Both ways round: a fault of the compiled path is in b and in ref
+    alike, which leaves E_b small and makes E_a the size of the fault."""
+    assert a.status == b.status == ref.status == 0, (a.message, b.message, ref.message)
+    for run in (b, ref):
+        assert run.stats["contact_changes"] == a.stats["contact_changes"]
+        np.testing.assert_array_equal(run.event_mesh, a.event_mesh)
+        np.testing.assert_array_equal(run.event_from, a.event_from)
+        np.testing.assert_array_equal(run.event_to, a.event_to)
     assert b.t[0] == a.t[0] and b.t[-1] == a.t[-1]
-    assert speed_error(sys_, a, b) <= tol
-    assert state_error(a, b) <= tol
+    if len(a.event_t):
+        dt_a = np.abs(a.event_t - ref.event_t).max()
+        dt_b = np.abs(b.event_t - ref.event_t).max()
+        floor = rtol * (a.t[-1] - a.t[0])
+        assert dt_b <= SPREAD * max(dt_a, floor) and dt_a <= SPREAD * max(dt_b, floor), \
+            (dt_a, dt_b)
+    e_a, e_b = state_error(a, ref), state_error(b, ref)
+    assert e_b <= SPREAD * max(e_a, rtol) and e_a <= SPREAD * max(e_b, rtol), (e_a, e_b)
 
 
 # --- every shipped model -----------------------------------------------------------------
@@ -80,20 +125,21 @@ def test_compiled_agrees_with_scipy_on_every_shipped_model(name):
     a = integrate(sys_, 0.0, t_end, settings)
     b = integrate_compiled(sys_, 0.0, t_end, settings)
     assert b.stats["backend"] == "compiled"
-    assert_same_run(sys_, a, b)
+    assert_same_run(sys_, a, b, reference(sys_, t_end, RTOL), RTOL)
     assert set(b.stats) >= set(a.stats)
     assert b.x.shape[1] == a.x.shape[1] and b.state.shape[1] == a.state.shape[1]
 
 
 def test_default_settings_agree_to_the_integration_error():
-    """At the default rtol 1e-6 the paths agree on the events and, on the final speeds,
-    far inside the 1e-6 the issue asks of the default settings."""
+    """At the default rtol 1e-6 the paths agree as at 1e-10 (E_a 1.0 .. 2.2e-7, E_b 1.8e-7
+    against rtol 1e-7), and the final speeds within the 1e-6 that issue 7 asks of the
+    default settings (measured 4e-9 .. 9e-9 over three BLAS kernels)."""
     sys_ = build_system(load(ROOT / "urdf" / "idler_6dof.urdf"))
     a = integrate(sys_, 0.0, 0.1, SolverSettings())
     b = integrate_compiled(sys_, 0.0, 0.1, SolverSettings())
-    assert a.stats["contact_changes"] == b.stats["contact_changes"] > 0
-    np.testing.assert_array_equal(a.event_to, b.event_to)
-    assert speed_error(sys_, a, b) <= 1e-7
+    assert a.stats["contact_changes"] > 0
+    assert_same_run(sys_, a, b, reference(sys_, 0.1, 1e-6), 1e-6)
+    assert speed_error(sys_, a, b) <= 1e-6
 
 
 # --- the right-hand side covers every feature of the batch path ------------------------
@@ -244,7 +290,7 @@ def test_feature_models_agree_with_scipy(tree, make, t_end, rtol):
     a = integrate(sys_, 0.0, t_end, SolverSettings(rtol=rtol))
     b = integrate_compiled(sys_, 0.0, t_end, SolverSettings(rtol=rtol))
     assert a.stats["contact_changes"] > 0
-    assert_same_run(sys_, a, b)
+    assert_same_run(sys_, a, b, reference(sys_, t_end, rtol), rtol)
 
 
 def test_simulate_backend_compiled_gives_the_scipy_run():
@@ -259,9 +305,10 @@ def test_simulate_backend_compiled_gives_the_scipy_run():
 
 
 # --- failures: the same status and message ---------------------------------------------
-def both(sys_, t_end, **settings):
+def both(sys_, t_end, abort=None, **settings):
     st = SolverSettings(**settings)
-    return integrate(sys_, 0.0, t_end, st), integrate_compiled(sys_, 0.0, t_end, st)
+    return (integrate(sys_, 0.0, t_end, st, abort),
+            integrate_compiled(sys_, 0.0, t_end, st, abort))
 
 
 def test_chatter_limit_fails_with_the_same_message():
@@ -280,16 +327,51 @@ def test_step_limit_fails_with_the_same_message():
         (-1, "more than 10 steps", 10)
 
 
+def test_non_finite_acceleration_fails_with_the_same_message(tree):
+    """A 10 g block at 1 m/s reaches a stop with damping 1e308 N s/m at x = 0.01 m: free
+    flight is exact (no force), so the contact begins at t = 0.01 s (+1e-12 s of hysteresis
+    at 1 m/s, far below the 9 printed digits), and there the damping force 1e308 N over
+    0.01 kg is 1e310 m/s^2, beyond every double (1.8e308) whatever the rounding: the
+    physics fixes the whole message."""
+    path = tree.write("stop.urdf", f"""<?xml version="1.0"?>
+<robot name="stop" {NS}>
+  <link name="world"/>
+  <link name="block"><inertial><mass value="0.01"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="slider_x" type="prismatic"><parent link="world"/><child link="block"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <em:contact name="stop" joints="slider_x" coefficients="1" offset="-0.01" stiffness="1e6"
+              damping="1e308"/>
+  <em:initial joint="slider_x" velocity="1"/>
+</robot>
+""")
+    sys_ = build_system(em.load_model(path))
+    a, b = both(sys_, 0.02)
+    assert b.status == a.status == -1
+    assert a.message == b.message == "non-finite acceleration at t = 0.01 s (joint 'slider_x')"
+
+
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning",
                             "ignore:invalid value encountered:RuntimeWarning")
-def test_non_finite_acceleration_fails_with_the_same_message(tree):
+def test_a_derivative_beyond_the_float_range_is_a_non_finite_acceleration(tree):
+    """A torque of 1e305 N m on the idler's gear3 (0.0179 kg m^2): 5.6e306 rad/s^2 and a
+    power of 6.3e306 W, within a factor 30 of the largest double. DOP853's stage sums
+    sum_r a_sr K_r (partial sums up to 44 K) then overflow or not depending on the order in
+    which the terms are added, which differs between numpy's BLAS kernel (chosen by the
+    CPU) and the compiled loop; where a stage does not overflow, the error estimate does
+    (f / atol = 5.6e318), every step is rejected and the step size underflows. Both paths
+    look at f before they report an underflow (integrate.py principle 6), so both report a
+    non-finite acceleration of gear3_rot within the first step of 5e-323 s; whether at the
+    step's start (t = 0, the error estimate) or at a stage (e.g. 3.46e-323 s) is rounding,
+    so only the form, the joint and t < 1e-300 s are asserted. (Issue 13: this machine's
+    scipy path said "step failed at t = 0 s: Required step size ...")."""
     path = tree.variant("idler_6dof.urdf", "huge.urdf",
                         ('torque="20.0894"', 'torque="1e305"'))
     sys_ = build_system(em.load_model(path))
-    a, b = both(sys_, 0.01)
-    assert b.status == a.status == -1
-    assert re.fullmatch(r"non-finite acceleration at t = \S+ s \(joint 'gear3_rot'\)", b.message)
-    assert b.message == a.message
+    for run in both(sys_, 0.01):
+        assert run.status == -1
+        found = re.fullmatch(r"non-finite acceleration at t = (\S+) s \(joint 'gear3_rot'\)",
+                             run.message)
+        assert found and 0 <= float(found[1]) < 1e-300, run.message
 
 
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning",
@@ -372,6 +454,54 @@ def test_the_default_backend_is_the_compiled_loop_when_numba_is_there(monkeypatc
     with pytest.raises(em.EngineModelError, match="unknown backend 'fast'; choose one of "
                                                   "auto, scipy, compiled"):
         em.simulate(model, 0.02, backend="fast")
+
+
+# --- time limits ---------------------------------------------------------------------
+def test_a_set_abort_flag_ends_both_paths_before_the_first_step():
+    sys_ = build_system(em.load_model(ROOT / "urdf" / "idler_6dof.urdf"))
+    flag = np.ones(1, np.int8)
+    for run in both(sys_, 0.01, abort=flag):
+        assert (run.status, run.message, run.stats["aborted_at"]) == (-1, "aborted at t = 0 s",
+                                                                      0.0)
+        assert run.stats["nsteps"] == 0 and run.t[-1] == 0.0
+    with pytest.raises(em.EngineModelError, match="^abort must be a numpy int8 array of "
+                                                  "length 1$"):
+        integrate_compiled(sys_, 0.0, 0.01, SolverSettings(), np.ones(1, bool))
+
+
+@pytest.mark.parametrize("backend", ["compiled", "scipy"])
+def test_time_limit_ends_a_long_run_in_time(backend):
+    """The timing train over 400 (compiled) or 20 (scipy) engine cycles at 2000 rpm would
+    take minutes; with time_limit=2 its integration ends 2 s after it began (the timer sets
+    the flag that the loop reads before each step; the compiled loop holds no GIL, which is
+    why a flag and not an exception). Measured: the integration's wall time is 2.00 s +
+    one step, the whole call 2 s + building the system and the Run."""
+    path = ROOT / "urdf" / "timing_train_i6.urdf"
+    model = em.load_model(path).with_speed(2000)
+    cycles = 400 if backend == "compiled" else 20
+    start = time.perf_counter()
+    run = em.simulate(model, cycles=cycles, backend=backend, time_limit=2, check=False,
+                      output_rate=2e4)
+    wall = time.perf_counter() - start
+    assert run.status == -1
+    found = re.fullmatch(r"time limit of 2 s exceeded at t = (\S+) s", run.message)
+    assert found, run.message
+    t_reached = run.stats["aborted_at"]
+    assert found[1] == f"{t_reached:.9g}" and t_reached == run.t[-1]
+    assert 0 < t_reached < run.meta["window"][1] / 10        # the run would take >= 20 s
+    assert 2.0 <= run.stats["wall_time"] <= 2.5
+    assert wall <= 2.0 + 3.0, wall
+    with pytest.raises(em.SolverError, match="time limit of 0.5 s exceeded at t = "):
+        em.simulate(model, cycles=cycles, backend=backend, time_limit=0.5, output_rate=2e4)
+
+
+@pytest.mark.parametrize("value", [0, -1.0, float("inf"), float("nan"), "2", True])
+def test_time_limit_must_be_a_positive_finite_number(value):
+    model = em.load_model(ROOT / "urdf" / "gear_pair_linear.urdf")
+    with pytest.raises(em.EngineModelError) as info:
+        em.simulate(model, 0.01, time_limit=value)
+    assert str(info.value) == (f"time_limit must be a positive finite number of seconds, "
+                               f"got {value!r}")
 
 
 # --- decimated output ------------------------------------------------------------------
