@@ -15,23 +15,22 @@ accurate as the scipy run. Why the margins are what they are (issue 13):
   After that the two runs are two independent error-controlled solutions of one problem,
   each in error by the system's global error at rtol, G rtol, and their difference is of
   that size, not of the round-off. G depends on the system and the span: measured against
-  a solution at rtol/10, G = 0.04 .. 4 for the shipped models, 7 .. 51 for the timing
+  a solution at rtol/10, G = 0.04 .. 4 for the shipped models, 25 .. 51 for the timing
   train and 48 .. 490 for the geared pair below (the 490 with Prescott's BLAS), which is
   why a fixed 1e-8 held on one CPU and failed on another (geared pair: 1.2e-8 with
   Haswell's BLAS, 3.1e-8 with Prescott's).
-- So each test measures G on the spot: ``reference`` integrates at rtol/10 (on the compiled
-  path, fast; why that is no blind spot: ``assert_same_run``), and the two runs' errors
-  E_a, E_b against it must lie within a factor SPREAD of each other, E <= SPREAD max(E',
-  rtol). The floor rtol is one step's allowed relative error: below it a run sits at its
-  round-off floor or is lucky (E_a 3.6e-12 at rtol 1e-10 on the idler with Sandybridge's
-  BLAS, 2.1e-11 with Haswell's). SPREAD: the global error of one and the same code scatters
-  between step sequences by up to 10x (E_a over the three BLAS kernels: geared pair
-  4.8e-9 .. 4.9e-8, idler 3.6e-12 .. 2.1e-11, gear_pair_linear 1.6e-11 .. 1.0e-10), and
-  max(E_a, E_b) / max(min(E_a, E_b), rtol) was at most 5.6 (timing train, Prescott) over
-  the 7 models x 3 kernels; SPREAD = 30 is three times the scatter. Event times likewise,
+- So each test measures G on the spot: ``reference`` integrates at rtol/10 on the scipy
+  path, the scipy run's error E_a against it is the measured G rtol, and the compiled
+  run's error must satisfy E_b <= SPREAD max(E_a, rtol). The floor rtol is one step's
+  allowed relative error: below it a run sits at its round-off floor or is lucky (E_a
+  3.6e-12 at rtol 1e-10 on the idler with Sandybridge's BLAS, 2.1e-11 with Haswell's).
+  SPREAD: the global error of one and the same code scatters between step sequences by up
+  to 10x (E_a over the three BLAS kernels: geared pair 4.8e-9 .. 4.9e-8, idler 3.6e-12 ..
+  2.1e-11, gear_pair_linear 1.6e-11 .. 1.0e-10), and E_b / max(E_a, rtol) was at most 3.5
+  (geared pair, Haswell); SPREAD = 30 is three times the scatter. Event times likewise,
   with the floor rtol x span.
-- What this still catches (checked by hand, issue 13; the perturbations were not
-  committed): see ``test_compiled_agrees_with_scipy_on_every_shipped_model``.
+- What this still catches (perturbed compiled paths, checked by hand, issue 13): see
+  ``test_compiled_agrees_with_scipy_on_every_shipped_model``.
 """
 from __future__ import annotations
 
@@ -88,17 +87,17 @@ SPREAD = 30      # module docstring: the scatter of global errors between step s
 
 
 def reference(sys_, t_end, rtol):
-    """The run at rtol / 10, on the compiled path (the scipy path takes 40 s for it on the
-    idler): its own error is 10 times smaller where truncation dominates, and at the
-    round-off floor (below about rtol) where it does not."""
-    return integrate_compiled(sys_, 0.0, t_end, SolverSettings(rtol=rtol / 10))
+    """The scipy path at rtol / 10: its own error is 10 times smaller where truncation
+    dominates, and at the round-off floor (below about rtol) where it does not. On the
+    scipy path, not the faster compiled one: a fault of the compiled path would be in the
+    reference too and then largely cancel from E_b (checked: with DOP853's B[0] changed in
+    the 6th digit a compiled reference let 5 of 7 models pass)."""
+    return integrate(sys_, 0.0, t_end, SolverSettings(rtol=rtol / 10))
 
 
 def assert_same_run(sys_, a, b, ref, rtol):
-    """a (scipy) and b (compiled) at rtol against ref: the same contact changes, and errors
-    E_a, E_b against ref within a factor SPREAD of each other or both below SPREAD rtol
-    (module docstring). Both ways round: a fault of the compiled path is in b and in ref
-    alike, which leaves E_b small and makes E_a the size of the fault."""
+    """a (scipy) and b (compiled) at rtol against ref: the same contact changes, and b in
+    error by at most SPREAD times a's measured error, or SPREAD rtol (module docstring)."""
     assert a.status == b.status == ref.status == 0, (a.message, b.message, ref.message)
     for run in (b, ref):
         assert run.stats["contact_changes"] == a.stats["contact_changes"]
@@ -109,16 +108,27 @@ def assert_same_run(sys_, a, b, ref, rtol):
     if len(a.event_t):
         dt_a = np.abs(a.event_t - ref.event_t).max()
         dt_b = np.abs(b.event_t - ref.event_t).max()
-        floor = rtol * (a.t[-1] - a.t[0])
-        assert dt_b <= SPREAD * max(dt_a, floor) and dt_a <= SPREAD * max(dt_b, floor), \
-            (dt_a, dt_b)
+        assert dt_b <= SPREAD * max(dt_a, rtol * (a.t[-1] - a.t[0])), (dt_b, dt_a)
     e_a, e_b = state_error(a, ref), state_error(b, ref)
-    assert e_b <= SPREAD * max(e_a, rtol) and e_a <= SPREAD * max(e_b, rtol), (e_a, e_b)
+    assert e_b <= SPREAD * max(e_a, rtol), (e_b, e_a)
 
 
 # --- every shipped model -----------------------------------------------------------------
 @pytest.mark.parametrize("name", SHIPPED)
 def test_compiled_agrees_with_scipy_on_every_shipped_model(name):
+    """What the margins still catch, checked by hand in a copy of the tree (issue 13; never
+    committed), each a compiled-only change in the 6th digit:
+    - DOP853's B[0] 0.0542937341 -> 0.0542938341 in kernels.py (on a copy of the array:
+      ``np.ascontiguousarray`` hands back scipy's own B, and changing that moves both paths
+      alike, which no comparison can see): this test fails on all 5 shipped models and
+      test_feature_models_agree_with_scipy on both, E_b 3.6e-7 against E_a 3.6e-10
+      (gear_pair_backlash) and 1.6e-11 (gear_pair_linear), event times 1.5e-10 .. 5.9e-9 s
+      off against 5e-14 .. 1e-11 s for the scipy run;
+    - the mesh stiffness x 1.000001 in kernels.rhs: the same 7 fail (E_b 1.6e-8 against
+      3.6e-10 and 1.6e-11, event times 2.0e-10 .. 1.6e-8 s off), and so does
+      test_compiled_right_hand_side_equals_the_batch_path.
+    test_default_settings_agree_to_the_integration_error (rtol 1e-6) and
+    test_simulate_backend_compiled_gives_the_scipy_run (1e-8) are too coarse to see either."""
     sys_ = build_system(load(ROOT / "urdf" / f"{name}.urdf"))
     settings = SolverSettings(rtol=RTOL)
     t_end = T_END.get(name, 0.01)
@@ -327,23 +337,30 @@ def test_step_limit_fails_with_the_same_message():
         (-1, "more than 10 steps", 10)
 
 
+def slider(tree, name, mass, speed, extra=""):
+    """A block of ``mass`` kg on a free prismatic joint slider_x at ``speed`` m/s."""
+    return tree.write(name, f"""<?xml version="1.0"?>
+<robot name="slider" {NS}>
+  <link name="world"/>
+  <link name="block"><inertial><mass value="{mass!r}"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="slider_x" type="prismatic"><parent link="world"/><child link="block"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>{extra}
+  <em:initial joint="slider_x" velocity="{speed!r}"/>
+</robot>
+""")
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning",
+                            "ignore:invalid value encountered:RuntimeWarning")
 def test_non_finite_acceleration_fails_with_the_same_message(tree):
     """A 10 g block at 1 m/s reaches a stop with damping 1e308 N s/m at x = 0.01 m: free
     flight is exact (no force), so the contact begins at t = 0.01 s (+1e-12 s of hysteresis
     at 1 m/s, far below the 9 printed digits), and there the damping force 1e308 N over
     0.01 kg is 1e310 m/s^2, beyond every double (1.8e308) whatever the rounding: the
     physics fixes the whole message."""
-    path = tree.write("stop.urdf", f"""<?xml version="1.0"?>
-<robot name="stop" {NS}>
-  <link name="world"/>
-  <link name="block"><inertial><mass value="0.01"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="slider_x" type="prismatic"><parent link="world"/><child link="block"/>
-    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+    path = slider(tree, "stop.urdf", 0.01, 1.0, """
   <em:contact name="stop" joints="slider_x" coefficients="1" offset="-0.01" stiffness="1e6"
-              damping="1e308"/>
-  <em:initial joint="slider_x" velocity="1"/>
-</robot>
-""")
+              damping="1e308"/>""")
     sys_ = build_system(em.load_model(path))
     a, b = both(sys_, 0.02)
     assert b.status == a.status == -1
@@ -379,15 +396,7 @@ def test_a_derivative_beyond_the_float_range_is_a_non_finite_acceleration(tree):
 def test_non_finite_state_fails_with_the_same_message(tree):
     """A free slider at 1e200 m/s: its position overflows in an accepted step (its error
     estimate is 0 against an infinite scale), which the state check reports."""
-    path = tree.write("slider.urdf", f"""<?xml version="1.0"?>
-<robot name="slider" {NS}>
-  <link name="world"/>
-  <link name="block"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="slider_x" type="prismatic"><parent link="world"/><child link="block"/>
-    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-  <em:initial joint="slider_x" velocity="1e200"/>
-</robot>
-""")
+    path = slider(tree, "slider.urdf", 1.0, 1e200)
     sys_ = build_system(em.load_model(path))
     a, b = both(sys_, 1e120, atol=1e190)
     assert b.status == a.status == -1
