@@ -102,13 +102,13 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
         sys = static_start(sys, float(t_start))
     elif initial != "file":
         raise EngineModelError(f"unknown initial '{initial}'; choose 'file' or 'static'")
+    if backend == "compiled":
+        from .compiled import integrate_compiled as integrator
+    else:
+        integrator = integrate
     with abort_after(time_limit) as abort:
-        if backend == "compiled":
-            from .compiled import integrate_compiled
-            traj = integrate_compiled(sys, float(t_start), float(t_end), options, abort)
-        else:
-            traj = integrate(sys, float(t_start), float(t_end), options, abort)
-            traj.stats.setdefault("backend", "scipy")
+        traj = integrator(sys, float(t_start), float(t_end), options, abort)
+    traj.stats.setdefault("backend", "scipy")
     if "aborted_at" in traj.stats:
         traj.message = (f"time limit of {time_limit:g} s exceeded at t = "
                         f"{traj.stats['aborted_at']:.9g} s")

@@ -483,8 +483,10 @@ def test_time_limit_ends_a_long_run_in_time(backend):
     """The timing train over 400 (compiled) or 20 (scipy) engine cycles at 2000 rpm would
     take minutes; with time_limit=2 its integration ends 2 s after it began (the timer sets
     the flag that the loop reads before each step; the compiled loop holds no GIL, which is
-    why a flag and not an exception). Measured: the integration's wall time is 2.00 s +
-    one step, the whole call 2 s + building the system and the Run."""
+    why a flag and not an exception). Measured (issue 13, a loaded 2-core machine): the
+    integration's own clock 2.00 s on both backends (it starts a few microseconds after the
+    timer), the whole call 2.03 s (scipy) to 2.4 s (compiled: building the system and the
+    Run), at t = 0.44 s of 24 s (compiled) and 0.0069 s of 1.2 s (scipy)."""
     path = ROOT / "urdf" / "timing_train_i6.urdf"
     model = em.load_model(path).with_speed(2000)
     cycles = 400 if backend == "compiled" else 20
@@ -498,8 +500,8 @@ def test_time_limit_ends_a_long_run_in_time(backend):
     t_reached = run.stats["aborted_at"]
     assert found[1] == f"{t_reached:.9g}" and t_reached == run.t[-1]
     assert 0 < t_reached < run.meta["window"][1] / 10        # the run would take >= 20 s
-    assert 2.0 <= run.stats["wall_time"] <= 2.5
-    assert wall <= 2.0 + 3.0, wall
+    assert 1.9 <= run.stats["wall_time"] <= 2.5      # the integrator's own clock
+    assert 2.0 <= wall <= 2.0 + 3.0, wall
     with pytest.raises(em.SolverError, match="time limit of 0.5 s exceeded at t = "):
         em.simulate(model, cycles=cycles, backend=backend, time_limit=0.5, output_rate=2e4)
 
