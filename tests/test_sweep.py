@@ -216,11 +216,12 @@ def test_failing_cases_are_recorded_and_the_rest_go_on(tmp_path, monkeypatch):
 
 
 def test_case_time_limit(tmp_path):
-    """A 1 s run (about 0.5 s of wall time) under a 0.3 s limit stops in its solver; the
-    long-run, Dask and hung-worker limits are in test_sweep_faults.py."""
+    """A 600 s run (40-90 s of wall time even on the compiled loop, which runs the idler at
+    about 200x the thesis method's 3-6 s per 0.2 s) under a 0.3 s limit stops in its solver;
+    the long-run, Dask and hung-worker limits are in test_sweep_faults.py."""
     t0 = time.perf_counter()
     with pytest.warns(SweepWarning, match="all 1 cases of the sweep"):
-        df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1, t_end=1.0,
+        df = sweep(IDLER, phases={"T1": [0.0]}, out=tmp_path / "slow", workers=1, t_end=600.0,
                    case_timeout=0.3)
     assert df["status"][0] == "timeout"
     assert df["message"][0].startswith("case exceeded its time limit of 0.3 s (stopped at t = ")
