@@ -1,5 +1,10 @@
 """The open reference engine's frozen parameter set: every number, with its source.
 
+The gear train, camshaft and valvetrain are read from their train specification,
+urdf/timing_train_i6.toml (the source of urdf/timing_train_i6.urdf; ``engine_model.spec``
+checks it); what only the table generators need (the crank train, the FIP, the coolant pump)
+is here.
+
 An inline-six of 12.7 l (bore 130 mm, stroke 160 mm), four-stroke, firing order 1-5-3-6-2-4,
 with a rear timing gear train of ten spur gears in two planes (the kind of engine of the
 thesis, ch. 4; its data are proprietary, so every number here is our own and derived below
@@ -20,29 +25,42 @@ valve group (bridge, two valves, a third of the springs) on a chain of prismatic
 """
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass
+from pathlib import Path
 
 from .crank_train import CrankTrain
 from .fip_pump import Pump
 from .valvetrain import Lobe, ValveGroup
 
+SOURCE = Path(__file__).resolve().parents[2] / "urdf" / "timing_train_i6.toml"
+_SPEC = tomllib.loads(SOURCE.read_text())
+_GEARS = {g["name"]: g for g in _SPEC["gear"]}
+_VT = _SPEC["valvetrain"]
+_VALVES = {v["kind"]: v for v in _SPEC["valve"]}
+_LOADS = {load["name"]: load for load in _SPEC["load"]}
+
 NS = "urn:engine-model:gear-train:1"
 SPEEDS = tuple(range(600, 2001, 100))     # rpm, the speeds the tables are written for
-REFERENCE_RPM = 1200            # the drive speed written in the file
+REFERENCE_RPM = _SPEC["drive"]["speed_rpm"]   # the drive speed written in the file
 
 STEEL_DENSITY = 7850.0          # kg/m^3
-SHEAR_MODULUS = 80e9            # Pa, steel
+SHEAR_MODULUS = _SPEC["camshaft"]["shear_modulus"]   # Pa, steel
 
 # =====================================================================================
 # Valve timing and cam lobes (cam angle = crank angle / 2); the profile: valvetrain.Lobe
 # =====================================================================================
-ROCKER_RATIO = 1.5              # valve lift / cam lift (rocker arms 48 / 32 mm)
-RAMP = dict(ramp_height=0.20e-3,     # m at the valve
-            ramp_deg=12.0,           # cam deg, ramp length (acceleration zone included)
-            ramp_accel_deg=3.0)      # cam deg
+ROCKER_RATIO = _VT["rocker_ratio"]
+RAMP = {k: _VT[k] for k in ("ramp_height", "ramp_deg", "ramp_accel_deg")}
 
-INTAKE = Lobe(valve_lift=14.0e-3, centre_deg=470.0, duration_deg=300.0, **RAMP)
-EXHAUST = Lobe(valve_lift=13.0e-3, centre_deg=250.0, duration_deg=310.0, **RAMP)
+
+def _lobe(v: dict) -> Lobe:
+    return Lobe(valve_lift=v["valve_lift"], centre_deg=v["lobe_centre"],
+                duration_deg=v["duration"], **RAMP)
+
+
+INTAKE = _lobe(_VALVES["in"])
+EXHAUST = _lobe(_VALVES["ex"])
 # 0.5 mm valve lift defines the gas-exchange timing the crank-train model uses
 EVO = EXHAUST.opening_at(0.5e-3, "opening")            # deg after firing TDC
 IVC = INTAKE.opening_at(0.5e-3, "closing") - 720.0     # negative: before firing TDC
@@ -69,8 +87,8 @@ ENGINE = CrankTrain(
 # =====================================================================================
 # The FIP (fip_pump.py): two radial plungers on a two-lobe cam, 4 strokes/rev
 # =====================================================================================
-FIP_TEETH = 30
-CRANK_TEETH = 45
+FIP_TEETH = _GEARS["fip"]["teeth"]
+CRANK_TEETH = _GEARS["crank"]["teeth"]
 FIP_RATIO = CRANK_TEETH / FIP_TEETH      # 1.5: 12 pump strokes per engine cycle, 2 per firing
 PUMP = Pump(
     plunger_diameter=13.0e-3, stroke=9.0e-3, dead_volume=550e-9,
@@ -85,11 +103,11 @@ BSFC = 195.0 / 3.6e9             # kg/J (195 g/kWh at full load)
 FUEL_DENSITY = 835.0             # kg/m^3
 
 # =====================================================================================
-# Gears: spur, 20 deg, module 3.5 mm, no profile shift; blanks of steel
+# Gears: spur, no profile shift; blanks of steel (the spec's [defaults] and [[gear]])
 # =====================================================================================
-MODULE = 3.5e-3
-PRESSURE_ANGLE = 20.0
-PLANE_Z = {1: 0.0, 2: 0.040}            # m, gear planes along the crank axis
+MODULE = _SPEC["defaults"]["module"]
+PRESSURE_ANGLE = _SPEC["defaults"]["pressure_angle"]
+PLANE_Z = {1: 0.0, 2: _SPEC["defaults"]["plane_spacing"]}   # m, planes along the crank axis
 
 
 @dataclass(frozen=True)
@@ -104,92 +122,82 @@ class GearSpec:
     profile_shift: float = 0.0   # x, the profile shift coefficient
 
 
-GEARS = {g.name: g for g in (
-    GearSpec("crank", 1, CRANK_TEETH, 0.030, 0.110, 0.0, "crankshaft (prescribed speed)"),
-    GearSpec("idler1a", 1, 60, 0.030, 0.050, 0.0, "compound idler 1, plane 1"),
-    GearSpec("idler1b", 2, 40, 0.025, 0.050, 0.0, "compound idler 1, plane 2"),
-    GearSpec("fip", 1, FIP_TEETH, 0.030, 0.025, 1.6e-3, "FIP shaft, two-lobe cam, coupling"),
-    GearSpec("compressor", 1, 36, 0.025, 0.030, 6.0e-3, "air compressor crankshaft + rods"),
-    GearSpec("coolant", 1, 32, 0.025, 0.025, 1.2e-3, "coolant pump shaft + impeller"),
-    GearSpec("idler2", 2, 50, 0.025, 0.050, 0.0, "idler 2"),
-    GearSpec("idler3", 2, 48, 0.025, 0.050, 0.0, "idler 3"),
-    GearSpec("cam", 2, 60, 0.025, 0.060, 0.0, "camshaft gear (camshaft: own bodies)"),
-    GearSpec("steering", 2, 24, 0.020, 0.020, 3.0e-4, "power-steering pump rotor + shaft"),
-)}
+def _plane(g: dict) -> int:
+    """A meshing gear is in its partner's plane; the others say theirs (default 1)."""
+    return _plane(_GEARS[g["mesh_with"]]) if "mesh_with" in g else g.get("plane", 1)
+
+
+GEARS = {g["name"]: GearSpec(g["name"], _plane(g), g["teeth"], g["face_width"], g["bore"],
+                             g.get("added_inertia", 0.0), g["note"])
+         for g in _SPEC["gear"]}
 
 # The layout: each gear after the first is placed at the operating centre distance of its
 # pair (no profile shift: the standard a = m (z1 + z2) / 2) from the gear it meshes with,
 # at the given direction (deg from +x, seen from +z, the rear).
-# (mesh name, gear a, gear b, direction of b from a)
-LAYOUT = (
-    ("crank_idler1", "crank", "idler1a", 120.0),
-    ("crank_compressor", "crank", "compressor", 10.0),
-    ("idler1_fip", "idler1a", "fip", 200.0),
-    ("idler1_coolant", "idler1a", "coolant", 60.0),
-    ("idler1_idler2", "idler1b", "idler2", 70.0),
-    ("idler2_idler3", "idler2", "idler3", 110.0),
-    ("idler3_cam", "idler3", "cam", 60.0),
-    ("idler2_steering", "idler2", "steering", -20.0),
-)
-COMPOUND = {"idler1b": "idler1a"}     # idler 1b sits on idler 1a's hub (same centre)
-IDLER1_HUB = dict(outer=0.080, inner=0.050, length=0.040)   # m: the hub between 1a and 1b
+# (mesh name, gear a, gear b, direction of b from a), in the order of the spec's [[mesh]]
+LAYOUT = tuple((m["name"], a, b, _GEARS[b]["angle"])
+               for m in _SPEC["mesh"] for a, b in [m["gears"]])
+COMPOUND = {n: g["shaft"] for n, g in _GEARS.items() if "shaft" in g}   # rider: host
+_RIDER = _GEARS[next(iter(COMPOUND))]
+IDLER1_HUB = dict(zip(("outer", "inner", "length"), _RIDER["shaft_tube"]))   # m
 
-MESH_DAMPING_RATIO = 0.10             # of the mesh's effective mass (thesis pair: 0.124)
+MESH_DAMPING_RATIO = _SPEC["defaults"]["damping_ratio"]   # of the mesh's effective mass
 
 # Bearings: linearised stiffness (N/m) per direction and damping ratio of the gear's mass
-BEARINGS = {
-    "crank": (1.0e9, 0.20, "rear main bearing + flywheel flange"),
-    "idler1a": (3.0e8, 0.20, "hydrodynamic journal bearing on a stub shaft"),
-    "fip": (1.5e8, 0.05, "pump shaft ball bearings"),
-    "compressor": (1.5e8, 0.10, "compressor crank main bearings"),
-    "coolant": (1.0e8, 0.05, "pump shaft ball bearings"),
-    "idler2": (2.5e8, 0.20, "hydrodynamic journal bearing"),
-    "idler3": (2.5e8, 0.20, "hydrodynamic journal bearing"),
-    "cam": (3.0e8, 0.20, "camshaft rear bearing"),
-    "steering": (8.0e7, 0.05, "pump shaft ball bearings"),
+BEARING_KINDS = {
+    "crank": "rear main bearing + flywheel flange",
+    "idler1a": "hydrodynamic journal bearing on a stub shaft",
+    "fip": "pump shaft ball bearings",
+    "compressor": "compressor crank main bearings",
+    "coolant": "pump shaft ball bearings",
+    "idler2": "hydrodynamic journal bearing",
+    "idler3": "hydrodynamic journal bearing",
+    "cam": "camshaft rear bearing",
+    "steering": "pump shaft ball bearings",
 }
+BEARINGS = {n: (g["bearing_stiffness"], g["bearing_damping_ratio"], BEARING_KINDS.get(n, ""))
+            for n, g in _GEARS.items() if n not in COMPOUND}
 
 # =====================================================================================
-# Camshaft: three torsional segments (cylinders 5-6 next to the gear, 3-4, 1-2)
+# Camshaft: torsional segments (cylinders 5-6 next to the gear, 3-4, 1-2): [camshaft]
 # =====================================================================================
-CYLINDER_PITCH = 0.160          # m
-CAMSHAFT_DIAMETER = 0.050       # m, between the lobes
-CAMSHAFT_MASS = 15.4            # kg, the 1.0 m shaft
-CAMSHAFT_INERTIA = 0.012        # kg m^2: 1.0 m shaft (15.4 kg: 4.8e-3) + 12 lobes, journals
-CAMSHAFT_SEGMENTS = (("camshaft_56", (5, 6), 0.22), ("camshaft_34", (3, 4), 0.32),
-                     ("camshaft_12", (1, 2), 0.32))   # name, cylinders, length from previous (m)
-CAMSHAFT_DAMPING_RATIO = 0.02
-# Friction of the camshaft's 7 journals and the 12 rocker arms on their shafts, as a constant
-# torque spread over the segments: about 5 % of the engine's friction torque (125 N m at
-# 1200 rpm from the crank-train model's FMEP), referred to the camshaft (x 2).
-CAMSHAFT_FRICTION = 12.0        # N m
-HUB_DAMPING_RATIO = 0.02        # idler 1's hub, of the two gears' effective inertia
+_CAM = _SPEC["camshaft"]
+CYLINDER_PITCH = _VT["cylinder_pitch"]     # m
+CAMSHAFT_DIAMETER = _CAM["diameter"]       # m, between the lobes
+CAMSHAFT_MASS = _CAM["mass"]               # kg
+CAMSHAFT_INERTIA = _CAM["inertia"]         # kg m^2
+CAMSHAFT_SEGMENTS = tuple((s["name"], tuple(s["cylinders"]), s["length"])
+                          for s in _CAM["segments"])   # name, cylinders, length from previous
+CAMSHAFT_DAMPING_RATIO = _CAM["damping_ratio"]
+CAMSHAFT_FRICTION = _CAM["friction"]       # N m drawn, spread over the segments
+HUB_DAMPING_RATIO = _RIDER["shaft_damping_ratio"]   # idler 1's hub
 
 # =====================================================================================
 # Valvetrain: per valve group (two valves under a bridge, one roller rocker arm)
 # =====================================================================================
-COMMON = dict(rocker_ratio=ROCKER_RATIO, bridge_mass=0.12, spring_mass=0.10,
-              spring_preload=450.0, spring_rate=45e3, rocker_inertia=6.0e-4,
-              rocker_valve_arm=0.048, cam_contact_stiffness=4.0e8, link_stiffness=3.0e7,
-              seat_stiffness=3.0e8, adjuster_force=60.0, stem_damping=30.0)
-VALVES = {
-    "in": ValveGroup("in", INTAKE, valve_mass=0.17, valve_head=0.044, **COMMON),
-    "ex": ValveGroup("ex", EXHAUST, valve_mass=0.16, valve_head=0.040, **COMMON),
-}
+COMMON = dict(rocker_ratio=ROCKER_RATIO,
+              **{k: _VT[k] for k in ("bridge_mass", "spring_mass", "spring_preload",
+                                     "spring_rate", "rocker_inertia", "rocker_valve_arm",
+                                     "cam_contact_stiffness", "link_stiffness",
+                                     "seat_stiffness", "adjuster_force", "stem_damping")})
+VALVES = {kind: ValveGroup(kind, lobe, valve_mass=_VALVES[kind]["valve_mass"],
+                           valve_head=_VALVES[kind]["valve_head"], **COMMON)
+          for kind, lobe in (("in", INTAKE), ("ex", EXHAUST))}
+LIFT_TABLES = {kind: v["lift_table"] for kind, v in _VALVES.items()}   # from urdf/
+GAS_TABLE = _VALVES["ex"]["gas_table"]
 ALL_GROUPS = tuple((cyl, kind) for cyl in range(1, 7) for kind in ("in", "ex"))
 # The exhaust gas force acts while the valves open from this many crank deg before the lobe
 # leaves the base circle (a smooth ramp while the valves are still seated)
-GAS_RAMP_DEG = 12.0
+GAS_RAMP_DEG = _VT["gas_ramp_deg"]
 
 # =====================================================================================
 # Accessory loads
 # =====================================================================================
-# Air compressor, twin cylinder at 180 deg, in its compressing phase: a positive-displacement
-# machine against a constant cut-out pressure, so its torque vs angle does not depend on
-# speed: mean 18 N m, 2nd order 25 N m, 4th order 7 N m (per compressor revolution).
-COMPRESSOR = dict(mean=18.0, harmonics=((2, 25.0, 0.0), (4, 7.0, 30.0)))
-# Power-steering vane pump at stand-by pressure: 4 N m with a 10-vane ripple of 0.3 N m.
-STEERING = dict(mean=4.0, harmonics=((10, 0.3, 0.0),))
+# Air compressor and power-steering pump: the spec's [[load]] mean and harmonics
+COMPRESSOR = dict(mean=_LOADS["compressor"]["mean"],
+                  harmonics=tuple(tuple(h) for h in _LOADS["compressor"]["harmonics"]))
+STEERING = dict(mean=_LOADS["steering"]["mean"],
+                harmonics=tuple(tuple(h) for h in _LOADS["steering"]["harmonics"]))
 # Coolant pump, centrifugal: T = T_ref (n / n_ref)^2, 12 N m at 2000 rpm engine speed, with a
 # 7-blade ripple of 3 % of the mean.
 COOLANT = dict(torque_at_2000=12.0, blades=7, ripple=0.03)

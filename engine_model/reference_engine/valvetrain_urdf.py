@@ -7,21 +7,21 @@ import numpy as np
 
 from .crank_train import FIRING_ANGLE
 from .geometry import centres, segment_of
-from .spec import (ALL_GROUPS, CAMSHAFT_INERTIA, CYLINDER_PITCH, NS, REFERENCE_RPM,
-                   ROCKER_RATIO, VALVES)
+from .spec import (ALL_GROUPS, CAMSHAFT_INERTIA, CYLINDER_PITCH, GAS_TABLE, LIFT_TABLES, NS,
+                   REFERENCE_RPM, ROCKER_RATIO, VALVES)
 from .tables import cam_lift, cam_phase
 from .urdf_parts import inertial_xml, limit_xml
 from .valvetrain import valve_statics
 
 
 def valvetrain_xml(pos, preload_scale: float = 1.0, groups=ALL_GROUPS,
-                   camshaft: str | None = None, gas_file: str = "gas_exhaust_{rpm}.csv",
+                   camshaft: str | None = None, gas_file: str = GAS_TABLE,
                    rpm: float = REFERENCE_RPM, cam_angle_deg: float | dict = 0.0):
     """Links, joints, springs, contacts, loads and initial states of the valve ``groups``
     ((cylinder, "in" or "ex"), ...). ``camshaft`` replaces the camshaft segment joints (a
     test model drives one camshaft joint); the initial state is the static equilibrium at
     the cam angle ``cam_angle_deg`` (deg; or per camshaft joint), moving with the cam at
-    ``rpm``."""
+    ``rpm``. Table paths are the spec's (relative to urdf/)."""
     x0, y0, _ = pos["cam"]
     bodies, elements, initial = [], [], []
     for cyl, kind in groups:
@@ -46,14 +46,13 @@ def valvetrain_xml(pos, preload_scale: float = 1.0, groups=ALL_GROUPS,
         c_link = 2 * g.link_damping_ratio * np.sqrt(kl * m_link)
         c_seat = 2 * g.seat_damping_ratio * np.sqrt(kseat * mv)
         seg = camshaft or segment_of(cyl)
-        kind_name = "intake" if kind == "in" else "exhaust"
         elements += [
             f'  <em:spring joint="{name}_valve" stiffness="{g.rate * preload_scale:.6g}" '
             f'damping="{g.stem_damping:g}" preload="{g.preload * preload_scale:.6g}"/>',
             f'  <em:spring joint="{name}_rocker" stiffness="{kl:.6g}" damping="{c_link:.6g}" '
             f'preload="{g.adjuster_force:g}"/>',
             f'  <em:contact name="{name}_cam" joints="{name}_valve {name}_rocker" '
-            f'coefficients="-1 -1" cam_joint="{seg}" cam_file="../torques/cam_{kind_name}.csv" '
+            f'coefficients="-1 -1" cam_joint="{seg}" cam_file="{LIFT_TABLES[kind]}" '
             f'cam_phase="{phase:g}" cam_scale="{ROCKER_RATIO:g}" stiffness="{kc:.6g}" '
             f'damping="{c_cam:.6g}"/>',
             f'  <em:contact name="{name}_seat" joints="{name}_valve" coefficients="-1" '
@@ -61,7 +60,7 @@ def valvetrain_xml(pos, preload_scale: float = 1.0, groups=ALL_GROUPS,
         if kind == "ex":
             elements.append(
                 f'  <em:load name="{name}_gas" joint="{name}_valve" angle_joint="{seg}" '
-                f'file="../torques/{gas_file}" phase="{FIRING_ANGLE[cyl] / 2:g}"/>')
+                f'file="{gas_file}" phase="{FIRING_ANGLE[cyl] / 2:g}"/>')
         theta0 = cam_angle_deg[seg] if isinstance(cam_angle_deg, dict) else cam_angle_deg
         lift, slope = cam_lift(kind, theta0 - phase)   # the table at theta - phase
         y, r = valve_statics(g, float(lift), preload_scale)
@@ -85,7 +84,7 @@ def valve_group_model(groups, rpm: float, gas_rpm: int, start_cam_deg: float = 0
     pos = centres()
     bodies, elements, initial = valvetrain_xml(
         pos, preload_scale, groups=groups, camshaft="camshaft_rot",
-        gas_file=f"gas_exhaust_{gas_rpm}.csv", rpm=rpm, cam_angle_deg=start_cam_deg)
+        gas_file=GAS_TABLE.replace("{rpm}", str(gas_rpm)), rpm=rpm, cam_angle_deg=start_cam_deg)
     omega = rpm * np.pi / 30 / 2
     x, y, _ = pos["cam"]
     lines = ['<?xml version="1.0"?>',

@@ -12,21 +12,30 @@ from __future__ import annotations
 from pathlib import Path
 
 from .document import SpecError, read_document
+from .engine import engine_urdf
 from .train import TrainSpec, blank, read_train
+from .valvetrain import read_valvetrain
 from .writer import write_urdf
 
 __all__ = ["SpecError", "TrainSpec", "read_spec", "build_urdf", "blank"]
 
 
 def read_spec(path: str | Path, shown: str | None = None) -> TrainSpec:
-    """The laid-out train of a spec file."""
-    return read_train(read_document(Path(path), shown))
+    """The laid-out train of a spec file (its camshaft and valvetrain checked too)."""
+    doc = read_document(Path(path), shown)
+    spec = read_train(doc)
+    read_valvetrain(doc, spec)
+    return spec
 
 
 def build_urdf(path: str | Path, out: str | Path | None = None, shown: str | None = None) -> str:
     """URDF text for the spec at ``path``; table paths are rewritten relative to the folder
     of ``out`` (default: the spec's own folder, where the URDF would stand beside it)."""
     path = Path(path)
-    spec = read_spec(path, shown)
+    doc = read_document(path, shown)
+    spec = read_train(doc)
     target = Path(out).parent if out is not None else path.parent
+    camshaft, _ = read_valvetrain(doc, spec)
+    if camshaft is not None:
+        return engine_urdf(doc, target)
     return write_urdf(spec, path.name, path.parent.absolute(), target.absolute())

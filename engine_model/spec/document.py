@@ -137,8 +137,8 @@ class SpecDocument:
         return self.sections.get(kind, [])
 
 
-SINGLE = ("train", "defaults", "drive")
-MANY = ("gear", "mesh", "load")
+SINGLE = ("train", "defaults", "drive", "camshaft", "valvetrain")   # the last two: valvetrain.py
+MANY = ("gear", "mesh", "load", "valve")
 
 
 def read_document(path: Path, shown: str | None = None) -> SpecDocument:

@@ -18,9 +18,12 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from ..gears import GearPair
+from ..reference_engine.layout import backlash_iso_tr_10064, tube_torsional_stiffness
 from .document import Section, SpecDocument, SpecError, did_you_mean
 
 STEEL_DENSITY = 7850.0          # kg/m^3 (solid steel blank)
+STEEL_SHEAR_MODULUS = 80e9      # Pa (a hub given as shaft_tube)
+ISO_BACKLASH = "iso_tr_10064"   # backlash = ISO/TR 10064-2 minimum from the centre distance
 DEFAULT_PLANE_SPACING = 0.04    # m between gear planes in z (drawing and frames only)
 
 GEAR_DEFAULTS = ("module", "pressure_angle", "face_width", "helix_angle", "profile_shift",
@@ -29,7 +32,7 @@ MESH_DEFAULTS = ("backlash", "damping_ratio", "law")
 DEFAULT_KEYS = GEAR_DEFAULTS + MESH_DEFAULTS + ("plane_spacing",)
 GEAR_KEYS = ("name", "teeth", "mass", "inertia", "added_inertia", "at", "mesh_with", "angle",
              "shaft", "plane", "shaft_stiffness", "shaft_damping", "bearings", "note") \
-    + GEAR_DEFAULTS
+    + GEAR_DEFAULTS + ("bearing_damping_ratio", "shaft_tube", "shaft_damping_ratio")
 MESH_KEYS = ("gears", "name", "backlash", "stiffness", "damping", "damping_ratio", "law")
 DRIVE_KEYS = ("gear", "speed_rpm", "file", "scale", "harmonics")
 LOAD_KEYS = ("name", "gear", "torque", "file", "scale", "phase", "mean", "harmonics", "note")
@@ -151,7 +154,7 @@ def read_train(doc: SpecDocument) -> TrainSpec:
         if gname in by_name:
             raise s.fail("duplicate gear name", "name")
         by_name[gname] = s
-    gears = _place(by_name, defaults, spacing)
+    gears = _ratio_damping(_place(by_name, defaults, spacing), by_name)
     meshes = _meshes(doc, by_name, gears, defaults)
     drive = _drive(doc, by_name)
     speeds = _speeds(gears, meshes, drive, by_name)
@@ -290,7 +293,8 @@ def _place_one(s: Section, way: str, other: GearSpec | None, data: dict, default
     if not compound and (s.has("shaft_stiffness") or s.has("shaft_damping")):
         raise s.fail("'shaft_stiffness' goes with shaft = ...",
                      "shaft_stiffness" if s.has("shaft_stiffness") else "shaft_damping")
-    shaft_k = (s.number("shaft_stiffness", "N m/rad", minimum=0.0, strictly=True)
+    shaft_k = (_tube_stiffness(s, compound) if s.has("shaft_tube")
+               else s.number("shaft_stiffness", "N m/rad", minimum=0.0, strictly=True)
                if s.has("shaft_stiffness") else None)
     note = s.data.get("note", "")
     return GearSpec(s.data["name"], mass=mass, inertia=inertia + added, mass_source=source,
@@ -349,7 +353,12 @@ def _meshes(doc: SpecDocument, by_name, gears: dict[str, GearSpec], defaults: Se
             return src.number(key, unit, None, fallback=defaults, **bounds) \
                 if defaults.has(key) else None
 
-        backlash = value("backlash", "m", minimum=0.0)
+        if (m.data if m is not None and m.has("backlash") else defaults.data).get(
+                "backlash") == ISO_BACKLASH:
+            backlash = backlash_iso_tr_10064(pair_of(a, b).operating_center_distance,
+                                             a.module)
+        else:
+            backlash = value("backlash", "m", minimum=0.0)
         if backlash is None:
             raise where.fail(f"mesh {a.name}-{b.name} needs 'backlash' (here or in [defaults])")
         if backlash >= 5e-3:
@@ -471,4 +480,51 @@ def _loads(doc: SpecDocument, gears: dict[str, GearSpec], drive) -> list[LoadSpe
             s.text("file") if kind == "table" else None,
             s.number("scale", "", 1.0), s.number("phase", "deg", 0.0), harmonics,
             -math.copysign(1.0, speed), s.line(), str(s.data.get("note", ""))))
+    return out
+
+
+def _tube_stiffness(s: Section, compound: bool) -> float:
+    """``shaft_tube = [outer, inner, length]`` (m): a steel hub G pi (D^4 - d^4) / 32 / L."""
+    tube = s.data["shaft_tube"]
+    if not compound:
+        raise s.fail("'shaft_tube' goes with shaft = ...", "shaft_tube")
+    if s.has("shaft_stiffness"):
+        raise s.fail("give shaft_stiffness or shaft_tube, not both", "shaft_tube")
+    if (not isinstance(tube, list) or len(tube) != 3
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in tube)
+            or not tube[0] > tube[1] >= 0 or not tube[2] > 0):
+        raise s.fail(f"'shaft_tube' must be [outer, inner, length] in m with outer > inner "
+                     f">= 0 and length > 0, got {tube!r}", "shaft_tube")
+    return tube_torsional_stiffness(STEEL_SHEAR_MODULUS, *(float(v) for v in tube))
+
+
+def _ratio_damping(gears: dict[str, GearSpec], by_name) -> dict[str, GearSpec]:
+    """Damping given as a ratio: a bearing's c = 2 zeta sqrt(k m), m the mass on it (the
+    gear and the gears on its shaft); a compound gear's shaft c = 2 zeta sqrt(k J_eff),
+    1/J_eff = 1/J_carrier + 1/J."""
+    out = dict(gears)
+    for gname, s in by_name.items():
+        g = gears[gname]
+        if s.has("bearing_damping_ratio"):
+            if s.has("bearing_damping"):
+                raise s.fail("give bearing_damping or bearing_damping_ratio, not both",
+                             "bearing_damping_ratio")
+            if not g.bearings:
+                raise s.fail("'bearing_damping_ratio': this gear has no bearings of its own",
+                             "bearing_damping_ratio")
+            zeta = s.number("bearing_damping_ratio", "", minimum=0.0)
+            mass = g.mass + sum(r.mass for r in gears.values() if r.shaft_of == gname)
+            out[gname] = _with(out[gname], bearing_damping=2 * zeta * math.sqrt(
+                g.bearing_stiffness * mass))
+        if s.has("shaft_damping_ratio"):
+            if g.shaft_stiffness is None:
+                raise s.fail("'shaft_damping_ratio' needs a compliant shaft (shaft_stiffness "
+                             "or shaft_tube)", "shaft_damping_ratio")
+            if s.has("shaft_damping"):
+                raise s.fail("give shaft_damping or shaft_damping_ratio, not both",
+                             "shaft_damping_ratio")
+            zeta = s.number("shaft_damping_ratio", "", minimum=0.0)
+            j_eff = 1.0 / (1.0 / gears[g.shaft_of].inertia + 1.0 / g.inertia)
+            out[gname] = _with(out[gname], shaft_damping=2 * zeta * math.sqrt(
+                g.shaft_stiffness * j_eff))
     return out
