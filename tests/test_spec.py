@@ -301,3 +301,86 @@ def test_layout_errors_name_the_gear(spec):
     loop = FOUR + '\n[[mesh]]\ngears = ["cam", "pump"]\n'
     assert message(spec(loop)).startswith("train.toml:31: gear 'pump': the meshes give this gear "
                                           "two speeds")
+
+
+# --- the reference engine's spec: urdf/timing_train_i6.toml ------------------------------
+REFERENCE = Path(__file__).resolve().parents[1] / "urdf" / "timing_train_i6.toml"
+
+
+def test_reference_spec_derives_the_train_from_its_design_inputs():
+    """Centre distances m (z1 + z2) / 2, ISO/TR 10064-2 backlash j = 2/3 (0.06 + 0.0005 a +
+    0.03 m) mm (a, m in mm), bearing damping 2 zeta sqrt(k m) with m the blank masses on the
+    bearing, the hub G pi (D^4 - d^4) / (32 L): computed here from the TOML's raw numbers and
+    compared with what the spec reader derives (a few roundings apart: 1e-12)."""
+    import tomllib
+    raw = tomllib.loads(REFERENCE.read_text())
+    gears = {g["name"]: g for g in raw["gear"]}
+    m = raw["defaults"]["module"]
+    t = read_spec(REFERENCE)
+    by = {g.name: g for g in t.gears}
+    for mesh in t.meshes:
+        a = m * (gears[mesh.gear_a]["teeth"] + gears[mesh.gear_b]["teeth"]) / 2
+        ca, cb = by[mesh.gear_a].centre, by[mesh.gear_b].centre
+        assert math.hypot(ca[0] - cb[0], ca[1] - cb[1]) == pytest.approx(a, abs=1e-12)
+        j = 2 / 3 * (0.06 + 0.0005 * a * 1e3 + 0.03 * m * 1e3) * 1e-3
+        assert mesh.backlash == pytest.approx(j, rel=1e-12)
+
+    def blank_mass(g):
+        d = m * g["teeth"]
+        return 7850 * math.pi / 4 * (d * d - g["bore"] ** 2) * g["face_width"]
+    hub = gears["idler1b"]
+    for name, g in gears.items():
+        if "shaft" in g:
+            continue
+        on_bearing = blank_mass(g) + sum(blank_mass(r) for r in gears.values()
+                                         if r.get("shaft") == name)
+        c = 2 * g["bearing_damping_ratio"] * math.sqrt(g["bearing_stiffness"] * on_bearing)
+        assert by[name].bearing_damping == pytest.approx(c, rel=1e-12)
+    D, d, L = hub["shaft_tube"]
+    assert by["idler1b"].shaft_stiffness == pytest.approx(
+        80e9 * math.pi * (D ** 4 - d ** 4) / 32 / L, rel=1e-12)
+
+
+def _line(text: str, needle: str) -> int:
+    return text[:text.index(needle)].count("\n") + 1
+
+
+REF_TEXT = REFERENCE.read_text() if REFERENCE.exists() else ""
+
+
+@pytest.mark.parametrize("old, new, key_line, expected", [
+    ('gear = "cam"\ndiameter', 'gear = "cams"\ndiameter', 'gear = "cams"',
+     "[camshaft]: gear: no gear named 'cams'; did you mean 'cam'?"),
+    ("cylinders = [3, 4]", "cylinders = [3, 5]", "segments = [",
+     "camshaft segment 'camshaft_34': cylinder 5 is already carried by another segment"),
+    ("valve_lift = 14.0e-3", "valve_lift = 14.0", "valve_lift = 14.0",
+     "valve #1: valve_lift 14 m is implausible; was it given in mm?"),
+    ("valve_mass = 0.16", "valve_mas = 0.16", "valve_mas = 0.16",
+     "valve #2: unknown key 'valve_mas'; did you mean 'valve_mass'?"),
+    ("spring_rate = 45e3", "spring_rate = -45e3", "spring_rate = -45e3",
+     "[valvetrain]: 'spring_rate' must be > 0 N/m, got -45000.0"),
+    ("shaft_tube = [0.080, 0.050, 0.040]", "shaft_tube = [0.050, 0.080, 0.040]", "shaft_tube",
+     "gear 'idler1b': 'shaft_tube' must be [outer, inner, length] in m with outer > inner "
+     ">= 0 and length > 0, got [0.05, 0.08, 0.04]"),
+    ("bearing_damping_ratio = 0.20   # of the mass", "bearing_damping_ratio = 0.2\n"
+     "bearing_damping = 100 # of the mass", "bearing_damping_ratio = 0.2\n",
+     "gear 'idler1a': give bearing_damping or bearing_damping_ratio, not both"),
+])
+def test_bad_values_in_the_valvetrain_sections_name_file_line_and_key(tmp_path, old, new,
+                                                                       key_line, expected):
+    assert old in REF_TEXT
+    text = REF_TEXT.replace(old, new, 1)
+    path = tmp_path / "engine.toml"
+    path.write_text(text)
+    assert message(path) == f"engine.toml:{_line(text, key_line)}: {expected}"
+
+
+def test_another_spec_with_a_camshaft_is_refused_not_built_wrongly(tmp_path):
+    path = tmp_path / "engine.toml"
+    path.write_text(REF_TEXT)
+    with pytest.raises(SpecError) as info:
+        build_urdf(path, shown=path.name)
+    assert str(info.value) == (
+        f"engine.toml:{_line(REF_TEXT, '[camshaft]')}: [camshaft]: a [camshaft] with valve "
+        "groups is built by the reference engine's writer, which builds only its own spec "
+        "(timing_train_i6.toml) so far")

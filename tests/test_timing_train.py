@@ -220,6 +220,17 @@ def test_committed_model_and_tables_are_the_reference_engines_output(tmp_path):
     assert reference_engine.out_of_date(tmp_path) == []
 
 
+def test_committed_model_is_its_specs_build_output():
+    """urdf/timing_train_i6.toml is the model's source: ``build_urdf`` of it (the train spec's
+    entry point, which checks the spec and builds it with the reference engine's writer, the
+    path ``tools/make_timing_train.py`` takes) gives the committed file, within what another
+    CPU's round-off can change (``_differences``; byte for byte on the machine that wrote it)."""
+    from engine_model.spec import build_urdf
+    built = build_urdf(ROOT / "urdf" / "timing_train_i6.toml")
+    bad = _differences(MODEL.read_text(), built, csv=False)
+    assert not bad, "; ".join(bad[:5])
+
+
 def test_committed_file_differences_are_found():
     """The comparison above catches a changed digit beyond the tolerance and changed text."""
     text = (ROOT / "torques" / "fip_1200.csv").read_text()
