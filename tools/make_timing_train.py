@@ -1,6 +1,7 @@
 """Write the open reference engine's timing gear train: urdf/timing_train_i6.urdf and its tables.
 
-The engine and every number: engine_model/reference_engine (spec.py) and docs/timing-train.md.
+The source: urdf/timing_train_i6.toml (the train specification, checked first; every number:
+docs/timing-train.md), built by engine_model/reference_engine, which also writes the tables.
 Outputs (paths relative to the project, or to --out):
     urdf/timing_train_i6.urdf
     torques/crank_speed_<rpm>.csv   crank speed fluctuation vs crank angle (720 deg), per speed
@@ -21,6 +22,8 @@ from pathlib import Path
 
 from engine_model.reference_engine import out_of_date, outputs, write_outputs
 from engine_model.reference_engine.markdown import markdown
+from engine_model.reference_engine.spec import SOURCE
+from engine_model.spec import SpecError, read_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -32,6 +35,10 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT,
                         help="project folder to write into or check (default: the checkout)")
     args = parser.parse_args()
+    try:
+        read_spec(SOURCE, shown=str(SOURCE.relative_to(ROOT)))
+    except SpecError as exc:
+        raise SystemExit(str(exc)) from None
     if args.markdown:
         print(markdown())
         return
