@@ -384,3 +384,21 @@ def test_another_spec_with_a_camshaft_is_refused_not_built_wrongly(tmp_path):
         f"engine.toml:{_line(REF_TEXT, '[camshaft]')}: [camshaft]: a [camshaft] with valve "
         "groups is built by the reference engine's writer, which builds only its own spec "
         "(timing_train_i6.toml) so far")
+
+
+def test_the_reference_writer_must_derive_what_the_spec_says(monkeypatch):
+    """An engine the reference writer reads differently from the checked spec (here: an
+    accessory inertia changed behind the spec's back) is an error naming the gear's line."""
+    from dataclasses import replace
+    from engine_model.reference_engine import geometry, spec as engine
+    monkeypatch.setitem(engine.GEARS, "fip", replace(engine.GEARS["fip"],
+                                                     accessory_inertia=2.0e-3))
+    ours = next(g for g in read_spec(REFERENCE).gears if g.name == "fip").inertia
+    theirs = geometry.blank(engine.GEARS["fip"])[1] + 2.0e-3
+    header = _line(REF_TEXT, 'name = "fip"') - 1          # the [[gear]] line above it
+    with pytest.raises(SpecError) as info:
+        build_urdf(REFERENCE, shown="timing_train_i6.toml")
+    assert str(info.value) == (
+        f"timing_train_i6.toml:{header}: gear 'fip': the "
+        f"reference engine's writer derives inertia {theirs!r}, the spec {ours!r}: it reads "
+        f"only the forms urdf/timing_train_i6.toml uses")

@@ -37,5 +37,5 @@ def build_urdf(path: str | Path, out: str | Path | None = None, shown: str | Non
     target = Path(out).parent if out is not None else path.parent
     camshaft, _ = read_valvetrain(doc, spec)
     if camshaft is not None:
-        return engine_urdf(doc, target)
+        return engine_urdf(doc, spec, target)
     return write_urdf(spec, path.name, path.parent.absolute(), target.absolute())
