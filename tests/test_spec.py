@@ -359,6 +359,13 @@ REF_TEXT = REFERENCE.read_text() if REFERENCE.exists() else ""
      "valve #2: unknown key 'valve_mas'; did you mean 'valve_mass'?"),
     ("spring_rate = 45e3", "spring_rate = -45e3", "spring_rate = -45e3",
      "[valvetrain]: 'spring_rate' must be > 0 N/m, got -45000.0"),
+    ("spring_rate = 45e3", "spring_rte = 45e3", "spring_rte = 45e3",
+     "[valvetrain]: unknown key 'spring_rte'; did you mean 'spring_rate'?"),
+    ("[[valve]]\nkind = \"in\"", "[[valve]]\nkind = \"in\"\nspring_rate = 0",
+     "spring_rate = 0",
+     "valve #1: 'spring_rate' must be > 0 N/m, got 0.0"),
+    ("seat_stiffness = 3.0e8", "# seat_stiffness = 3.0e8", "[[valve]]",
+     "valve #1: needs 'seat_stiffness' (here or in [valvetrain])"),
     ("shaft_tube = [0.080, 0.050, 0.040]", "shaft_tube = [0.050, 0.080, 0.040]", "shaft_tube",
      "gear 'idler1b': 'shaft_tube' must be [outer, inner, length] in m with outer > inner "
      ">= 0 and length > 0, got [0.05, 0.08, 0.04]"),

@@ -198,6 +198,9 @@ COMPRESSOR = dict(mean=_LOADS["compressor"]["mean"],
                   harmonics=tuple(tuple(h) for h in _LOADS["compressor"]["harmonics"]))
 STEERING = dict(mean=_LOADS["steering"]["mean"],
                 harmonics=tuple(tuple(h) for h in _LOADS["steering"]["harmonics"]))
+# FIP and coolant pump: tables (from urdf/, {rpm} for the speed); the crank speed likewise
+LOAD_TABLES = {name: load["file"] for name, load in _LOADS.items() if "file" in load}
+DRIVE_TABLE = _SPEC["drive"]["file"]
 # Coolant pump, centrifugal: T = T_ref (n / n_ref)^2, 12 N m at 2000 rpm engine speed, with a
 # 7-blade ripple of 3 % of the mean.
 COOLANT = dict(torque_at_2000=12.0, blades=7, ripple=0.03)

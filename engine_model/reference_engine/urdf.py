@@ -4,8 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 from .geometry import blank, centres, check_layout, hub_stiffness, mesh_records, speed_ratios
-from .spec import (CAMSHAFT_FRICTION, CAMSHAFT_SEGMENTS, COMPOUND, COMPRESSOR, GEARS,
-                   HUB_DAMPING_RATIO, MESH_DAMPING_RATIO, NS, REFERENCE_RPM, STEERING)
+from .spec import (CAMSHAFT_FRICTION, CAMSHAFT_SEGMENTS, COMPOUND, COMPRESSOR, DRIVE_TABLE,
+                   GEARS, HUB_DAMPING_RATIO, LOAD_TABLES, MESH_DAMPING_RATIO, NS,
+                   REFERENCE_RPM, STEERING)
 from .statics import static_gear_positions
 from .tables import coolant_table, fip_table
 from .urdf_parts import camshaft_xml, gear_xml
@@ -74,10 +75,9 @@ def model_text(preload_scale: float, positions: dict[str, float],
             out.append(f'  <em:load name="{name}" joint="{name}_rot" '
                        f'torque="{sign[name] * mean:.9g}"/>')
     else:
-        out.append(f'  <em:load name="fip" joint="fip_rot" file="../torques/fip_{{rpm}}.csv" '
-                   f'scale="{sign["fip"]}"/>')
-        out.append(f'  <em:load name="coolant" joint="coolant_rot" '
-                   f'file="../torques/coolant_{{rpm}}.csv" scale="{sign["coolant"]}"/>')
+        for name in ("fip", "coolant"):
+            out.append(f'  <em:load name="{name}" joint="{name}_rot" file="{LOAD_TABLES[name]}" '
+                       f'scale="{sign[name]}"/>')
         for name, data in (("compressor", COMPRESSOR), ("steering", STEERING)):
             terms = "".join(f'<em:harmonic order="{o}" amplitude="{a:g}" phase="{p:g}"/>'
                             for o, a, p in data["harmonics"])
@@ -86,7 +86,7 @@ def model_text(preload_scale: float, positions: dict[str, float],
     for seg, _, _ in CAMSHAFT_SEGMENTS:
         out.append(f'  <em:load name="{seg}_friction" joint="{seg}_rot" '
                    f'torque="{-CAMSHAFT_FRICTION / len(CAMSHAFT_SEGMENTS):.9g}"/>')
-    drive_file = "" if statics else ' file="../torques/crank_speed_{rpm}.csv"'
+    drive_file = "" if statics else f' file="{DRIVE_TABLE}"'
     out.append(f'  <em:drive joint="crank_rot" speed_rpm="{REFERENCE_RPM}"{drive_file}/>')
     velocity = {f"{'idler1' if n == 'idler1a' else n}_rot": ratio[n] * omega
                 for n in GEARS if n not in COMPOUND}

@@ -27,10 +27,14 @@ AGREE = 1e-12
 def engine_urdf(doc: SpecDocument, spec: TrainSpec, target: Path) -> str:
     """The URDF text of the checked spec ``doc`` (laid out as ``spec``), to be written into
     the folder ``target``."""
-    from ..reference_engine import geometry
-    from ..reference_engine.spec import BEARINGS, GEARS, SOURCE
-    from ..reference_engine.urdf import urdf_text
     cam = doc.single("camshaft")
+    try:
+        from ..reference_engine import geometry
+        from ..reference_engine.spec import BEARINGS, GEARS, SOURCE
+        from ..reference_engine.urdf import urdf_text
+    except KeyError as exc:          # a key the spec may leave out, the writer reads
+        raise cam.fail(f"the reference engine's writer needs '{exc.args[0]}': it reads only "
+                       f"the forms urdf/timing_train_i6.toml uses") from None
     if Path(doc.path).resolve() != SOURCE:
         raise cam.fail(f"a [camshaft] with valve groups is built by the reference engine's "
                        f"writer, which builds only its own spec ({SOURCE.name}) so far")

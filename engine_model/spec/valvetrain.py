@@ -134,6 +134,9 @@ def _valvetrain(vt: Section, valves: list[Section]) -> ValvetrainSpec:
         kind = v.text("kind")
         if kind in groups:
             raise v.fail(f"a second [[valve]] of kind '{kind}'", "kind")
+        for k in GROUP_KEYS:
+            if not v.has(k) and not vt.has(k):
+                raise v.fail(f"needs '{k}' (here or in [valvetrain])")
         shared = {k: v.number(k, UNITS[k], minimum=0.0, strictly=k not in CAN_BE_ZERO,
                               fallback=vt) for k in GROUP_KEYS}
         lift = v.number("valve_lift", "m", minimum=0.0, strictly=True)
