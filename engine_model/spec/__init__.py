@@ -35,7 +35,7 @@ def build_urdf(path: str | Path, out: str | Path | None = None, shown: str | Non
     doc = read_document(path, shown)
     spec = read_train(doc)
     target = Path(out).parent if out is not None else path.parent
-    camshaft, _ = read_valvetrain(doc, spec)
+    camshaft, valvetrain = read_valvetrain(doc, spec)
     if camshaft is not None:
-        return engine_urdf(doc, spec, target)
+        return engine_urdf(doc, spec, camshaft, valvetrain, target)
     return write_urdf(spec, path.name, path.parent.absolute(), target.absolute())

@@ -25,7 +25,7 @@ GROUP_KEYS = ("rocker_ratio", "ramp_height", "ramp_deg", "ramp_accel_deg", "brid
               "spring_mass", "spring_preload", "spring_rate", "rocker_inertia",
               "rocker_valve_arm", "cam_contact_stiffness", "link_stiffness", "seat_stiffness",
               "adjuster_force", "stem_damping")
-VALVETRAIN_KEYS = GROUP_KEYS + ("cylinder_pitch", "gas_ramp_deg", "note")
+VALVETRAIN_KEYS = GROUP_KEYS + ("firing_order", "cylinder_pitch", "gas_ramp_deg", "note")
 VALVE_KEYS = GROUP_KEYS + ("kind", "valve_lift", "lobe_centre", "duration", "valve_mass",
                            "valve_head", "lift_table", "gas_table", "note")
 UNITS = dict(rocker_ratio="", ramp_height="m", ramp_deg="deg", ramp_accel_deg="deg",
@@ -57,6 +57,7 @@ class CamshaftSpec:
 
 @dataclass(frozen=True)
 class ValvetrainSpec:
+    firing_angle: dict             # cylinder -> crank deg of its firing TDC (the first at 0)
     cylinder_pitch: float          # m
     gas_ramp_deg: float            # crank deg
     groups: dict                   # kind -> ValveGroup
@@ -82,7 +83,7 @@ def read_valvetrain(doc: SpecDocument, train: TrainSpec
         return camshaft, None
     if not valves:
         raise vt.fail("needs at least one [[valve]] kind")
-    return camshaft, _valvetrain(vt, valves)
+    return camshaft, _valvetrain(vt, valves, camshaft)
 
 
 def _camshaft(s: Section, train: TrainSpec) -> CamshaftSpec:
@@ -126,8 +127,19 @@ def _camshaft(s: Section, train: TrainSpec) -> CamshaftSpec:
                         s.number("friction", "N m", 0.0), tuple(segments))
 
 
-def _valvetrain(vt: Section, valves: list[Section]) -> ValvetrainSpec:
+def _valvetrain(vt: Section, valves: list[Section], camshaft: CamshaftSpec) -> ValvetrainSpec:
     vt.check_keys(VALVETRAIN_KEYS)
+    order = vt.data.get("firing_order")
+    carried = sorted(c for seg in camshaft.segments for c in seg.cylinders)
+    if (not isinstance(order, list)
+            or any(isinstance(c, bool) or not isinstance(c, int) for c in order)
+            or sorted(order) != carried):
+        raise vt.fail(f"'firing_order' must list each cylinder the camshaft carries "
+                      f"({', '.join(map(str, carried))}) once, got {order!r}", "firing_order")
+    if order[0] != 1 and 1 in order:
+        raise vt.fail("'firing_order' starts with cylinder 1 (crank angle 0 is its firing "
+                      "TDC)", "firing_order")
+    firing = {c: 720.0 / len(order) * k for k, c in enumerate(order)}
     groups, lifts, gas = {}, {}, {}
     for v in valves:
         v.check_keys(VALVE_KEYS)
@@ -168,7 +180,7 @@ def _valvetrain(vt: Section, valves: list[Section]) -> ValvetrainSpec:
         lifts[kind] = v.text("lift_table")
         if v.has("gas_table"):
             gas[kind] = v.text("gas_table")
-    return ValvetrainSpec(vt.number("cylinder_pitch", "m", minimum=0.0, strictly=True),
+    return ValvetrainSpec(firing, vt.number("cylinder_pitch", "m", minimum=0.0, strictly=True),
                           vt.number("gas_ramp_deg", "deg", 0.0, minimum=0.0), groups, lifts,
                           gas)
 
