@@ -364,6 +364,9 @@ REF_TEXT = REFERENCE.read_text() if REFERENCE.exists() else ""
     ("[[valve]]\nkind = \"in\"", "[[valve]]\nkind = \"in\"\nspring_rate = 0",
      "spring_rate = 0",
      "valve #1: 'spring_rate' must be > 0 N/m, got 0.0"),
+    ("firing_order = [1, 5, 3, 6, 2, 4]", "firing_order = [1, 5, 3, 6, 2]", "firing_order",
+     "[valvetrain]: 'firing_order' must list each cylinder the camshaft carries (1, 2, 3, 4, "
+     "5, 6) once, got [1, 5, 3, 6, 2]"),
     ("seat_stiffness = 3.0e8", "# seat_stiffness = 3.0e8", "[[valve]]",
      "valve #1: needs 'seat_stiffness' (here or in [valvetrain])"),
     ("shaft_tube = [0.080, 0.050, 0.040]", "shaft_tube = [0.050, 0.080, 0.040]", "shaft_tube",
@@ -382,30 +385,51 @@ def test_bad_values_in_the_valvetrain_sections_name_file_line_and_key(tmp_path, 
     assert message(path) == f"engine.toml:{_line(text, key_line)}: {expected}"
 
 
-def test_another_spec_with_a_camshaft_is_refused_not_built_wrongly(tmp_path):
-    path = tmp_path / "engine.toml"
-    path.write_text(REF_TEXT)
-    with pytest.raises(SpecError) as info:
-        build_urdf(path, shown=path.name)
-    assert str(info.value) == (
-        f"engine.toml:{_line(REF_TEXT, '[camshaft]')}: [camshaft]: a [camshaft] with valve "
-        "groups is built by the reference engine's writer, which builds only its own spec "
-        "(timing_train_i6.toml) so far")
+I4_SEGMENTS = """segments = [{ name = "camshaft_34", length = 0.22, cylinders = [3, 4] },
+            { name = "camshaft_12", length = 0.32, cylinders = [1, 2] }]"""
 
 
-def test_the_reference_writer_must_derive_what_the_spec_says(monkeypatch):
-    """An engine the reference writer reads differently from the checked spec (here: an
-    accessory inertia changed behind the spec's back) is an error naming the gear's line."""
-    from dataclasses import replace
-    from engine_model.reference_engine import geometry, spec as engine
-    monkeypatch.setitem(engine.GEARS, "fip", replace(engine.GEARS["fip"],
-                                                     accessory_inertia=2.0e-3))
-    ours = next(g for g in read_spec(REFERENCE).gears if g.name == "fip").inertia
-    theirs = geometry.blank(engine.GEARS["fip"])[1] + 2.0e-3
-    header = _line(REF_TEXT, 'name = "fip"') - 1          # the [[gear]] line above it
-    with pytest.raises(SpecError) as info:
-        build_urdf(REFERENCE, shown="timing_train_i6.toml")
-    assert str(info.value) == (
-        f"timing_train_i6.toml:{header}: gear 'fip': the "
-        f"reference engine's writer derives inertia {theirs!r}, the spec {ours!r}: it reads "
-        f"only the forms urdf/timing_train_i6.toml uses")
+def test_another_engine_with_a_camshaft_builds_from_its_spec(tmp_path):
+    """A four-cylinder variant of the reference spec (two camshaft segments, firing order
+    1-3-4-2) builds with the same writer: 8 valve groups, each cam phased by its firing angle
+    (cam_phase = (720/4 k + lobe centre)/2 - 180 mod 360, the lift tables' nose at 180 deg),
+    a valve on its base circle at the seated statics solved here (rocker: -k_c y - (k_c +
+    k_l) r = F_0; valve: -(k_s + k_seat) y + k_l r = P - F_0), the camshaft at half the
+    crank's speed."""
+    import re
+    import shutil
+    import tomllib
+    (tmp_path / ".engine-model-root").touch()
+    (tmp_path / "urdf").mkdir()
+    (tmp_path / "torques").mkdir()
+    committed = REFERENCE.parents[1] / "torques"
+    for name in ("cam_intake.csv", "cam_exhaust.csv", "fip_1200.csv", "coolant_1200.csv",
+                 "crank_speed_1200.csv", "gas_exhaust_1200.csv"):
+        shutil.copy(committed / name, tmp_path / "torques" / name)
+    start = REF_TEXT.index("segments = [")
+    end = REF_TEXT.index("}]", start) + 2
+    text = (REF_TEXT[:start] + I4_SEGMENTS + REF_TEXT[end:]).replace(
+        "firing_order = [1, 5, 3, 6, 2, 4]", "firing_order = [1, 3, 4, 2]")
+    spec = tmp_path / "urdf" / "i4.toml"
+    spec.write_text(text)
+    urdf = build_urdf(spec)
+    model = em.load_model(_write(tmp_path / "urdf" / "i4.urdf", urdf))
+    assert pin.buildModelFromXML(urdf).nv == 9 * 3 + 1 + 2 + 8 * 2 == len(model.joint_names)
+    raw = tomllib.loads(text)
+    centre = {v["kind"]: v["lobe_centre"] for v in raw["valve"]}
+    firing = {1: 0.0, 3: 180.0, 4: 360.0, 2: 540.0}
+    phases = dict(re.findall(r'name="(cyl\d_\w+)_cam".*?cam_phase="([^"]+)"', urdf))
+    assert len(phases) == 8
+    for name, phase in phases.items():
+        cyl, kind = int(name[3]), name.split("_")[1]
+        assert float(phase) == pytest.approx(((firing[cyl] + centre[kind]) / 2 - 180) % 360,
+                                             abs=1e-9)
+    vt = raw["valvetrain"]
+    kc = vt["cam_contact_stiffness"] / vt["rocker_ratio"] ** 2
+    kl, kseat, F0 = vt["link_stiffness"], vt["seat_stiffness"], vt["adjuster_force"]
+    ks, P = 2 * vt["spring_rate"], 2 * vt["spring_preload"]
+    y, _ = np.linalg.solve([[-kc, -(kc + kl)], [-(ks + kseat), kl]], [F0, P - F0])
+    seated = [float(v) for v in re.findall(r'_valve" position="([^"]+)" velocity="0"', urdf)]
+    assert seated and all(v == pytest.approx(y, rel=1e-8) for v in seated)   # 9 digits written
+    w = dict(re.findall(r'joint="(\w+_rot)"[^>]*velocity="([^"]+)"', urdf))
+    assert float(w["camshaft_12_rot"]) == pytest.approx(float(w["crank_rot"]) / 2, rel=1e-11)

@@ -4,8 +4,9 @@ valvetrain, FIP, accessories and crank speed fluctuation, as a library.
 Its source is the train specification urdf/timing_train_i6.toml: ``spec`` reads it and holds
 what only the table generators need (with sources); ``crank_train``, ``fip_pump`` and
 ``valvetrain`` the physical models, ``layout`` and ``geometry`` the gear placement, backlash
-and stiffnesses, ``tables`` the load and lift tables, ``urdf`` (with ``urdf_parts``,
-``valvetrain_urdf`` and ``statics``) the model file, ``files`` the files written into a
+and stiffnesses, ``tables`` the load and lift tables, ``engine_urdf`` (with ``statics``) the
+model file's writer, which builds any train spec with a camshaft (``engine_model.spec`` calls
+it), ``valvetrain_urdf`` a test model of valve groups alone, ``files`` the files written into a
 project folder, ``markdown`` the parameter tables of docs/timing-train.md.
 ``tools/make_timing_train.py`` is the command that writes urdf/timing_train_i6.urdf and
 torques/; docs/timing-train.md explains every value.
@@ -17,7 +18,7 @@ import importlib
 
 _WHERE = {"MODEL": "files", "out_of_date": "files", "outputs": "files",
           "write_outputs": "files", "backlash_iso_tr_10064": "layout", "place_gear": "layout",
-          "urdf_text": "urdf", "valve_group_model": "valvetrain_urdf"}
+          "urdf_text": "files", "valve_group_model": "valvetrain_urdf"}
 
 __all__ = list(_WHERE)
 

@@ -64,12 +64,10 @@ def shaft_joint(gear, gears) -> str:
     return prefix or gear.name
 
 
-def cam_phases(valvetrain, firing_angle: dict[int, float]) -> dict[tuple[int, str], float]:
-    """cam_phase (deg) per group: the lift tables have their nose at 180 deg of cam angle;
-    cylinder c's lobe nose is at (firing angle + lobe centre) / 2 of cam angle."""
-    return {(cyl, kind): float(np.mod((firing_angle[cyl] + g.lobe.centre_deg) / 2 - 180.0,
-                                      360.0))
-            for cyl in firing_angle for kind, g in valvetrain.groups.items()}
+def lobe_phase(firing_deg: float, lobe_centre_deg: float) -> float:
+    """cam_phase (deg) of a group: the lift tables have their nose at 180 deg of cam angle;
+    a cylinder's lobe nose is at (its firing angle + the lobe centre) / 2 of cam angle."""
+    return float(np.mod((firing_deg + lobe_centre_deg) / 2 - 180.0, 360.0))
 
 
 def engine_text(spec, meshes, camshaft, valvetrain, firing_angle, tables_from: Path,
@@ -226,19 +224,21 @@ class Parts:
         groups: every cylinder a segment carries, every valve kind."""
         segment = {cyl: f"{seg.name}_rot" for seg in self.cam.segments for cyl in seg.cylinders}
         lifts = {kind: self.table(f, CAM_COLUMNS) for kind, f in self.vt.lift_tables.items()}
-        phases = cam_phases(self.vt, self.firing)
         x0, y0, _ = self.by[self.cam.gear].centre
         last = max(segment)
         omega_cam = self.by[self.cam.gear].speed
         bodies, elements, initial = [], [], []
         for cyl in sorted(segment):
             for i, (kind, g) in enumerate(self.vt.groups.items()):
-                b, e, s = valve_group(f"cyl{cyl}_{kind}", g, segment[cyl],
-                                      phases[(cyl, kind)], self.vt.lift_tables[kind],
+                phase = lobe_phase(self.firing[cyl], g.lobe.centre_deg)
+                lift = table_lift(lifts[kind].angle_rad, lifts[kind].values,
+                                  cam_angle_deg[segment[cyl]] - phase)
+                b, e, s = valve_group(f"cyl{cyl}_{kind}", g, segment[cyl], phase,
+                                      self.vt.lift_tables[kind],
                                       (x0 + VALVE_OFFSET * (2 * i - 1), y0 - 0.10,
                                        FIRST_CYLINDER_Z - (last - cyl) * self.vt.cylinder_pitch),
-                                      lifts[kind], cam_angle_deg[segment[cyl]], omega_cam,
-                                      self.vt.gas_tables.get(kind), self.firing[cyl] / 2)
+                                      lift, omega_cam, self.vt.gas_tables.get(kind),
+                                      self.firing[cyl] / 2)
                 bodies.append(b)
                 elements += e
                 initial += s
@@ -263,12 +263,13 @@ class Parts:
                 f'scale="{sign * load.scale:g}"{phase}>{terms}</em:load>')
 
 
-def valve_group(name, g, cam_joint, phase, lift_file, origin, lift_table, theta0, omega_cam,
+def valve_group(name, g, cam_joint, phase, lift_file, origin, lift, omega_cam,
                 gas_file=None, gas_phase=0.0, preload_scale=1.0):
     """One valve group: (bodies text, elements, initial states). The valve on the world at
     ``origin``, the rocker on the valve; cam contact on ``cam_joint`` reading ``lift_file``
-    at ``phase`` (deg); the static state at the cam angle ``theta0`` (deg), moving with the
-    cam at ``omega_cam`` (rad/s); the valve springs (preload, rate) scaled by ``preload_scale``."""
+    at ``phase`` (deg); the static state at the cam ``lift`` = (m, m/rad) where the run
+    starts, moving with the cam at ``omega_cam`` (rad/s); the valve springs (preload, rate)
+    scaled by ``preload_scale``. The exhaust gas force (``gas_file``) at ``gas_phase``."""
     mv, mr = g.moving_mass, g.rocker_mass
     x, y, z = origin
     bodies = (
@@ -298,8 +299,8 @@ def valve_group(name, g, cam_joint, phase, lift_file, origin, lift_table, theta0
     if gas_file:
         elements.append(f'  <em:load name="{name}_gas" joint="{name}_valve" '
                         f'angle_joint="{cam_joint}" file="{gas_file}" phase="{gas_phase:g}"/>')
-    lift, slope = table_lift(lift_table.angle_rad, lift_table.values, theta0 - phase)
-    y, r = valve_statics(g, float(lift), preload_scale)
+    cam_lift, slope = lift
+    y, r = valve_statics(g, float(cam_lift), preload_scale)
     v = g.rocker_ratio * float(slope) * omega_cam
     v = 0.0 if abs(v) < 1e-9 else v
     initial = [f'  <em:initial joint="{name}_valve" position="{y:.9g}" velocity="{v:.9g}"/>',

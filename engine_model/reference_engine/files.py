@@ -5,11 +5,17 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .spec import SPEEDS
+from engine_model.spec import build_urdf
+
+from .spec import SOURCE, SPEEDS
 from .tables import cam_table, coolant_table, crank_table, csv_text, fip_table, gas_table
-from .urdf import urdf_text
 
 MODEL = Path("urdf") / "timing_train_i6.urdf"
+
+
+def urdf_text() -> str:
+    """The model file: its spec, urdf/timing_train_i6.toml, checked and built."""
+    return build_urdf(SOURCE)
 
 
 def outputs() -> dict[Path, str]:

@@ -50,22 +50,6 @@ def speed_ratios() -> dict[str, float]:
     return ratio
 
 
-def check_layout(pos) -> list[str]:
-    """Gears in one plane must not overlap unless they mesh (tip circles 2 mm apart)."""
-    meshing = {frozenset((a, b)) for _, a, b, _ in LAYOUT}
-    problems = []
-    names = list(GEARS)
-    for i, a in enumerate(names):
-        for b in names[i + 1:]:
-            if GEARS[a].plane != GEARS[b].plane or frozenset((a, b)) in meshing:
-                continue
-            gap = (np.linalg.norm(pos[a][:2] - pos[b][:2])
-                   - (pitch_diameter(GEARS[a]) + pitch_diameter(GEARS[b])) / 2 - 2 * MODULE)
-            if gap < 2e-3:
-                problems.append(f"{a} and {b} overlap (gap {gap * 1e3:.1f} mm)")
-    return problems
-
-
 def mesh_records(pos) -> list[tuple[str, str, str, float, float]]:
     """(mesh name, gear a, gear b, centre distance m, ISO/TR 10064-2 backlash m) per mesh."""
     out = []

@@ -31,7 +31,7 @@ def static_gear_positions(draft: str) -> dict[str, float]:
     """The gear train's quasi-static equilibrium under the mean loads, the crank and the
     bearings held: the rotations (each mesh on the flank that carries its mean load) and
     camshaft twists that the model text ``draft`` (no valvetrain, loads at their means:
-    ``urdf.model_text(..., statics=True)``) gives. Starting there instead of from
+    ``engine_urdf.Parts.text(..., statics=True)``) gives. Starting there instead of from
     mid-backlash spares a run the transient of the teeth taking up their backlash. The
     bearings start at zero, so the gear centres, and the lines of action and stiffness
     derived from them, stay nominal.

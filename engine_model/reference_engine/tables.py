@@ -4,9 +4,9 @@ and the CSV text they are written as."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from .crank_train import FIRING_ANGLE
+from .engine_urdf import lobe_phase, table_lift
 from .spec import (BSFC, COOLANT, ENGINE, FIP_RATIO, FUEL_DENSITY, GAS_RAMP_DEG, PUMP,
                    ROCKER_RATIO, VALVES)
 
@@ -24,8 +24,7 @@ def fip_delivery(rpm: float) -> float:
 def cam_phase(kind: str, cylinder: int) -> float:
     """cam_phase (deg) of a group: the lift tables have their nose at 180 deg of cam angle;
     cylinder c's lobe nose is at (firing angle + lobe centre) / 2 of cam angle."""
-    lobe = VALVES[kind].lobe
-    return float(np.mod((FIRING_ANGLE[cylinder] + lobe.centre_deg) / 2 - 180.0, 360.0))
+    return lobe_phase(FIRING_ANGLE[cylinder], VALVES[kind].lobe.centre_deg)
 
 
 def cam_table(kind: str):
@@ -43,9 +42,7 @@ def cam_lift(kind: str, cam_deg):
     gives at the cam angle ``cam_deg`` (what the model sees)."""
     angle, lift = cam_table(kind)
     rounded = np.array([float(f"{v:.9g}") for v in lift])
-    spline = CubicSpline(np.radians(angle), rounded, bc_type="periodic")
-    th = np.mod(np.radians(cam_deg), 2 * np.pi)
-    return spline(th), spline(th, 1)
+    return table_lift(np.radians(angle), rounded, cam_deg)
 
 
 def gas_table(rpm: float):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from ..reference_engine.layout import tube_torsional_stiffness
 from ..reference_engine.valvetrain import Lobe, ValveGroup
-from .document import Section, SpecDocument, SpecError, did_you_mean
+from .document import Section, SpecDocument, did_you_mean
 from .train import TrainSpec
 
 CAMSHAFT_KEYS = ("gear", "diameter", "shear_modulus", "mass", "inertia", "damping_ratio",
