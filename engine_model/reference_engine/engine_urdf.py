@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -121,7 +122,7 @@ class Parts:
             damp = (f'damping="{m.damping:.6g}"' if m.damping is not None
                     else f'damping_ratio="{m.damping_ratio:g}"')
             law = f' law="{m.law}"' if m.law != "thesis" else ""
-            out.append(f'  <em:mesh name="{m.name}" gear_a="{m.gear_a}_gear" '
+            out.append(f'  <em:mesh name={quoteattr(m.name)} gear_a="{m.gear_a}_gear" '
                        f'gear_b="{m.gear_b}_gear" stiffness="{stiff}" {damp} '
                        f'backlash="{m.backlash:.6g}" line_of_action="auto"{law}/>')
         for g in s.gears:
@@ -245,21 +246,21 @@ class Parts:
         return bodies, elements, initial
 
     def load(self, load, statics: bool) -> str:
-        joint, sign = self.rot(load.gear), load.sign
+        joint, sign, name = self.rot(load.gear), load.sign, quoteattr(load.name)
         if load.kind == "constant" or (statics and load.kind == "table"):
             drawn = (self.table(load.file, LOAD_COLUMNS).mean * load.scale
                      if load.kind == "table" else load.drawn)
-            return f'  <em:load name="{load.name}" joint="{joint}" torque="{sign * drawn:.9g}"/>'
+            return f'  <em:load name={name} joint="{joint}" torque="{sign * drawn:.9g}"/>'
         phase = f' phase="{load.phase:g}"' if load.phase else ""
         if load.kind == "table":
-            return (f'  <em:load name="{load.name}" joint="{joint}" file="{load.file}" '
+            return (f'  <em:load name={name} joint="{joint}" file="{load.file}" '
                     f'scale="{sign * load.scale:g}"{phase}/>')
         if statics:
-            return (f'  <em:load name="{load.name}" joint="{joint}" '
+            return (f'  <em:load name={name} joint="{joint}" '
                     f'torque="{sign * load.scale * load.drawn:.9g}"/>')
         terms = "".join(f'<em:harmonic order="{o:g}" amplitude="{a:g}" phase="{p:g}"/>'
                         for o, a, p in load.harmonics)
-        return (f'  <em:load name="{load.name}" joint="{joint}" mean="{load.drawn:g}" '
+        return (f'  <em:load name={name} joint="{joint}" mean="{load.drawn:g}" '
                 f'scale="{sign * load.scale:g}"{phase}>{terms}</em:load>')
 
 
