@@ -231,6 +231,13 @@ def test_committed_model_is_its_specs_build_output():
     assert not bad, "; ".join(bad[:5])
 
 
+def test_the_valvetrain_fires_in_the_crank_trains_order():
+    """The spec's firing order (valve timing) and the crank-train model's (the gas torques of
+    the speed tables) are one engine's: 720/6 deg apart, 1-5-3-6-2-4."""
+    from engine_model.reference_engine.crank_train import FIRING_ANGLE
+    assert spec.VALVETRAIN.firing_angle == FIRING_ANGLE
+
+
 def test_committed_file_differences_are_found():
     """The comparison above catches a changed digit beyond the tolerance and changed text."""
     text = (ROOT / "torques" / "fip_1200.csv").read_text()

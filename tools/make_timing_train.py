@@ -20,12 +20,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from engine_model.reference_engine import out_of_date, outputs, write_outputs
-from engine_model.reference_engine.markdown import markdown
-from engine_model.reference_engine.spec import SOURCE
 from engine_model.spec import SpecError, read_spec
 
 ROOT = Path(__file__).resolve().parents[1]
+SOURCE = ROOT / "urdf" / "timing_train_i6.toml"
 
 
 def main() -> None:
@@ -39,6 +37,9 @@ def main() -> None:
         read_spec(SOURCE, shown=str(SOURCE.relative_to(ROOT)))
     except SpecError as exc:
         raise SystemExit(str(exc)) from None
+    # the reference engine reads the spec when it loads: only once it is known to be good
+    from engine_model.reference_engine import out_of_date, outputs, write_outputs
+    from engine_model.reference_engine.markdown import markdown
     if args.markdown:
         print(markdown())
         return

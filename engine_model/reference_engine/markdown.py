@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 from .crank_train import orders
-from .geometry import (bearing_mass, blank, camshaft_stiffness, centres, hub_stiffness,
-                       mesh_records, pitch_diameter, speed_ratios)
-from .spec import BEARINGS, CAMSHAFT_SEGMENTS, ENGINE, EVO, GEARS, IVC, PUMP, SPEEDS, VALVES
+from .geometry import bearing_mass, blank, centres, hub_stiffness, plane, speed_ratios
+from .spec import (BEARING_KINDS, CAMSHAFT, ENGINE, EVO, IVC, MESHES, PUMP, SPEEDS, TRAIN,
+                   VALVES)
 from .tables import crank_table, fip_delivery, fip_table
 
 
@@ -17,20 +17,25 @@ def markdown() -> str:
     lines = ["| gear | plane | z | d (mm) | b (mm) | bore (mm) | blank mass (kg) | blank J "
              "(kg m²) | accessory J (kg m²) | centre x, y (mm) | speed / crank |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for n, g in GEARS.items():
-        m, J = blank(g)
-        x, y, _ = pos[n]
-        lines.append(f"| {n}_gear | {g.plane} | {g.teeth} | {pitch_diameter(g) * 1e3:.1f} | "
-                     f"{g.face_width * 1e3:.0f} | {g.bore * 1e3:.0f} | {m:.3f} | {J:.4g} | "
-                     f"{g.accessory_inertia:g} | {x * 1e3:.2f}, {y * 1e3:.2f} | {ratio[n]:+.5g} |")
+    for g in TRAIN.gears:
+        m, J = blank(g.name)
+        x, y, _ = pos[g.name]
+        lines.append(f"| {g.name}_gear | {plane(g.name)} | {g.teeth} | "
+                     f"{g.pitch_diameter * 1e3:.1f} | {g.face_width * 1e3:.0f} | "
+                     f"{g.bore * 1e3:.0f} | {m:.3f} | {J:.4g} | {g.inertia - J:.4g} | "
+                     f"{x * 1e3:.2f}, {y * 1e3:.2f} | {ratio[g.name]:+.5g} |")
     lines += ["", "| mesh | gears | centre distance (mm) | backlash j_bn (µm) |", "|---|---|---|---|"]
-    for name, a, b, dist, bl in mesh_records(pos):
-        lines.append(f"| {name} | {a} – {b} | {dist * 1e3:.3f} | {bl * 1e6:.1f} |")
+    for mesh in MESHES:
+        lines.append(f"| {mesh.name} | {mesh.gear_a} – {mesh.gear_b} | "
+                     f"{mesh.centre_distance * 1e3:.3f} | {mesh.backlash * 1e6:.1f} |")
     lines += ["", "| bearing | k (N/m) | ζ | mass on it (kg) | c (N s/m) | kind |",
               "|---|---|---|---|---|---|"]
-    for n, (k, z, what) in BEARINGS.items():
-        m = bearing_mass(n)
-        lines.append(f"| {n} | {k:.3g} | {z:g} | {m:.3f} | {2 * z * np.sqrt(k * m):.4g} | {what} |")
+    for g in TRAIN.gears:
+        if not g.bearings:
+            continue
+        k, c, m = g.bearing_stiffness, g.bearing_damping, bearing_mass(g.name)
+        lines.append(f"| {g.name} | {k:.3g} | {c / (2 * np.sqrt(k * m)):.3g} | {m:.3f} | "
+                     f"{c:.4g} | {BEARING_KINDS.get(g.name, '')} |")
     lines += ["", "| valve group | m_valve (kg) | m_rocker (kg) | k_cam (N/m) | k_link (N/m) | "
               "k_seat (N/m) | spring P (N), k (N/m) | valve area (mm²) | EVO/IVC @0.5 mm |",
               "|---|---|---|---|---|---|---|---|---|"]
@@ -41,7 +46,7 @@ def markdown() -> str:
                      f"{g.seat_stiffness:.3g} | {g.preload:g}, {g.rate:g} | "
                      f"{g.valve_area * 1e6:.0f} | {t:.1f} |")
     lines += ["", f"hub stiffness {hub_stiffness():.4g} N m/rad; camshaft pieces " + ", ".join(
-        f"{s}: {camshaft_stiffness(L):.4g} N m/rad" for s, _, L in CAMSHAFT_SEGMENTS)]
+        f"{seg.name}: {seg.stiffness:.4g} N m/rad" for seg in CAMSHAFT.segments)]
     lines += ["", "| rpm | FIP delivery (mm³/stroke) | rail (bar) | FIP T min/mean/max (N m) "
               "| crank Δω p-p (rad/s) | order 3 (rad/s) | p_max (bar) |",
               "|---|---|---|---|---|---|---|"]

@@ -1,9 +1,9 @@
 """The open reference engine's frozen parameter set: every number, with its source.
 
-The gear train, camshaft and valvetrain are read from their train specification,
-urdf/timing_train_i6.toml (the source of urdf/timing_train_i6.urdf; ``engine_model.spec``
-checks it); what only the table generators need (the crank train, the FIP, the coolant pump)
-is here.
+The gear train, camshaft and valvetrain are their train specification,
+urdf/timing_train_i6.toml (the source of urdf/timing_train_i6.urdf), read and laid out by
+``engine_model.spec`` (TRAIN, CAMSHAFT, VALVETRAIN); what only the table generators need (the
+crank train, the FIP, the coolant pump) is here.
 
 An inline-six of 12.7 l (bore 130 mm, stroke 160 mm), four-stroke, firing order 1-5-3-6-2-4,
 with a rear timing gear train of ten spur gears in two planes (the kind of engine of the
@@ -25,42 +25,38 @@ valve group (bridge, two valves, a third of the springs) on a chain of prismatic
 """
 from __future__ import annotations
 
-import tomllib
-from dataclasses import dataclass
 from pathlib import Path
+
+from engine_model.spec.document import read_document
+from engine_model.spec.engine import mesh_order
+from engine_model.spec.train import read_train
+from engine_model.spec.valvetrain import read_valvetrain
 
 from .crank_train import CrankTrain
 from .fip_pump import Pump
-from .valvetrain import Lobe, ValveGroup
 
 SOURCE = Path(__file__).resolve().parents[2] / "urdf" / "timing_train_i6.toml"
-_SPEC = tomllib.loads(SOURCE.read_text())
-_GEARS = {g["name"]: g for g in _SPEC["gear"]}
-_VT = _SPEC["valvetrain"]
-_VALVES = {v["kind"]: v for v in _SPEC["valve"]}
-_LOADS = {load["name"]: load for load in _SPEC["load"]}
+_DOC = read_document(SOURCE, "urdf/timing_train_i6.toml")
+TRAIN = read_train(_DOC)                               # gears, meshes, drive, loads laid out
+CAMSHAFT, VALVETRAIN = read_valvetrain(_DOC, TRAIN)    # segments, valve groups
+MESHES = mesh_order(_DOC, TRAIN)                       # in the order the model lists them
 
-NS = "urn:engine-model:gear-train:1"
 SPEEDS = tuple(range(600, 2001, 100))     # rpm, the speeds the tables are written for
-REFERENCE_RPM = _SPEC["drive"]["speed_rpm"]   # the drive speed written in the file
-
-STEEL_DENSITY = 7850.0          # kg/m^3
-SHEAR_MODULUS = _SPEC["camshaft"]["shear_modulus"]   # Pa, steel
+MODULE = TRAIN.gears[0].module            # m, every gear's
+MESH_DAMPING_RATIO = TRAIN.meshes[0].damping_ratio
 
 # =====================================================================================
 # Valve timing and cam lobes (cam angle = crank angle / 2); the profile: valvetrain.Lobe
 # =====================================================================================
-ROCKER_RATIO = _VT["rocker_ratio"]
-RAMP = {k: _VT[k] for k in ("ramp_height", "ramp_deg", "ramp_accel_deg")}
-
-
-def _lobe(v: dict) -> Lobe:
-    return Lobe(valve_lift=v["valve_lift"], centre_deg=v["lobe_centre"],
-                duration_deg=v["duration"], **RAMP)
-
-
-INTAKE = _lobe(_VALVES["in"])
-EXHAUST = _lobe(_VALVES["ex"])
+VALVES = VALVETRAIN.groups                # "in", "ex": valvetrain.ValveGroup
+ROCKER_RATIO = VALVES["in"].rocker_ratio
+INTAKE, EXHAUST = VALVES["in"].lobe, VALVES["ex"].lobe
+ALL_GROUPS = tuple((cyl, kind) for cyl in sorted(VALVETRAIN.firing_angle) for kind in VALVES)
+LIFT_TABLES = VALVETRAIN.lift_tables      # kind -> table path, from urdf/
+GAS_TABLE = VALVETRAIN.gas_tables["ex"]
+# The exhaust gas force acts while the valves open from this many crank deg before the lobe
+# leaves the base circle (a smooth ramp while the valves are still seated)
+GAS_RAMP_DEG = VALVETRAIN.gas_ramp_deg
 # 0.5 mm valve lift defines the gas-exchange timing the crank-train model uses
 EVO = EXHAUST.opening_at(0.5e-3, "opening")            # deg after firing TDC
 IVC = INTAKE.opening_at(0.5e-3, "closing") - 720.0     # negative: before firing TDC
@@ -87,8 +83,8 @@ ENGINE = CrankTrain(
 # =====================================================================================
 # The FIP (fip_pump.py): two radial plungers on a two-lobe cam, 4 strokes/rev
 # =====================================================================================
-FIP_TEETH = _GEARS["fip"]["teeth"]
-CRANK_TEETH = _GEARS["crank"]["teeth"]
+FIP_TEETH = TRAIN.gear("fip").teeth
+CRANK_TEETH = TRAIN.gear("crank").teeth
 FIP_RATIO = CRANK_TEETH / FIP_TEETH      # 1.5: 12 pump strokes per engine cycle, 2 per firing
 PUMP = Pump(
     plunger_diameter=13.0e-3, stroke=9.0e-3, dead_volume=550e-9,
@@ -102,48 +98,13 @@ PUMP = Pump(
 BSFC = 195.0 / 3.6e9             # kg/J (195 g/kWh at full load)
 FUEL_DENSITY = 835.0             # kg/m^3
 
+
 # =====================================================================================
-# Gears: spur, no profile shift; blanks of steel (the spec's [defaults] and [[gear]])
+# Coolant pump, centrifugal: T = T_ref (n / n_ref)^2, 12 N m at 2000 rpm engine speed, with a
+# 7-blade ripple of 3 % of the mean.
 # =====================================================================================
-MODULE = _SPEC["defaults"]["module"]
-PRESSURE_ANGLE = _SPEC["defaults"]["pressure_angle"]
-PLANE_Z = {1: 0.0, 2: _SPEC["defaults"]["plane_spacing"]}   # m, planes along the crank axis
-
-
-@dataclass(frozen=True)
-class GearSpec:
-    name: str                 # the link is f"{name}_gear"
-    plane: int
-    teeth: int
-    face_width: float         # m
-    bore: float               # m
-    accessory_inertia: float  # kg m^2 about the axis, added to the blank's
-    accessory: str            # what it is
-    profile_shift: float = 0.0   # x, the profile shift coefficient
-
-
-def _plane(g: dict) -> int:
-    """A meshing gear is in its partner's plane; the others say theirs (default 1)."""
-    return _plane(_GEARS[g["mesh_with"]]) if "mesh_with" in g else g.get("plane", 1)
-
-
-GEARS = {g["name"]: GearSpec(g["name"], _plane(g), g["teeth"], g["face_width"], g["bore"],
-                             g.get("added_inertia", 0.0), g["note"])
-         for g in _SPEC["gear"]}
-
-# The layout: each gear after the first is placed at the operating centre distance of its
-# pair (no profile shift: the standard a = m (z1 + z2) / 2) from the gear it meshes with,
-# at the given direction (deg from +x, seen from +z, the rear).
-# (mesh name, gear a, gear b, direction of b from a), in the order of the spec's [[mesh]]
-LAYOUT = tuple((m["name"], a, b, _GEARS[b]["angle"])
-               for m in _SPEC["mesh"] for a, b in [m["gears"]])
-COMPOUND = {n: g["shaft"] for n, g in _GEARS.items() if "shaft" in g}   # rider: host
-_RIDER = _GEARS[next(iter(COMPOUND))]
-IDLER1_HUB = dict(zip(("outer", "inner", "length"), _RIDER["shaft_tube"]))   # m
-
-MESH_DAMPING_RATIO = _SPEC["defaults"]["damping_ratio"]   # of the mesh's effective mass
-
-# Bearings: linearised stiffness (N/m) per direction and damping ratio of the gear's mass
+COOLANT = dict(torque_at_2000=12.0, blades=7, ripple=0.03)
+# Bearings, for the parameter tables of docs/timing-train.md
 BEARING_KINDS = {
     "crank": "rear main bearing + flywheel flange",
     "idler1a": "hydrodynamic journal bearing on a stub shaft",
@@ -155,52 +116,3 @@ BEARING_KINDS = {
     "cam": "camshaft rear bearing",
     "steering": "pump shaft ball bearings",
 }
-BEARINGS = {n: (g["bearing_stiffness"], g["bearing_damping_ratio"], BEARING_KINDS.get(n, ""))
-            for n, g in _GEARS.items() if n not in COMPOUND}
-
-# =====================================================================================
-# Camshaft: torsional segments (cylinders 5-6 next to the gear, 3-4, 1-2): [camshaft]
-# =====================================================================================
-_CAM = _SPEC["camshaft"]
-CYLINDER_PITCH = _VT["cylinder_pitch"]     # m
-CAMSHAFT_DIAMETER = _CAM["diameter"]       # m, between the lobes
-CAMSHAFT_MASS = _CAM["mass"]               # kg
-CAMSHAFT_INERTIA = _CAM["inertia"]         # kg m^2
-CAMSHAFT_SEGMENTS = tuple((s["name"], tuple(s["cylinders"]), s["length"])
-                          for s in _CAM["segments"])   # name, cylinders, length from previous
-CAMSHAFT_DAMPING_RATIO = _CAM["damping_ratio"]
-CAMSHAFT_FRICTION = _CAM["friction"]       # N m drawn, spread over the segments
-HUB_DAMPING_RATIO = _RIDER["shaft_damping_ratio"]   # idler 1's hub
-
-# =====================================================================================
-# Valvetrain: per valve group (two valves under a bridge, one roller rocker arm)
-# =====================================================================================
-COMMON = dict(rocker_ratio=ROCKER_RATIO,
-              **{k: _VT[k] for k in ("bridge_mass", "spring_mass", "spring_preload",
-                                     "spring_rate", "rocker_inertia", "rocker_valve_arm",
-                                     "cam_contact_stiffness", "link_stiffness",
-                                     "seat_stiffness", "adjuster_force", "stem_damping")})
-VALVES = {kind: ValveGroup(kind, lobe, valve_mass=_VALVES[kind]["valve_mass"],
-                           valve_head=_VALVES[kind]["valve_head"], **COMMON)
-          for kind, lobe in (("in", INTAKE), ("ex", EXHAUST))}
-LIFT_TABLES = {kind: v["lift_table"] for kind, v in _VALVES.items()}   # from urdf/
-GAS_TABLE = _VALVES["ex"]["gas_table"]
-ALL_GROUPS = tuple((cyl, kind) for cyl in range(1, 7) for kind in ("in", "ex"))
-# The exhaust gas force acts while the valves open from this many crank deg before the lobe
-# leaves the base circle (a smooth ramp while the valves are still seated)
-GAS_RAMP_DEG = _VT["gas_ramp_deg"]
-
-# =====================================================================================
-# Accessory loads
-# =====================================================================================
-# Air compressor and power-steering pump: the spec's [[load]] mean and harmonics
-COMPRESSOR = dict(mean=_LOADS["compressor"]["mean"],
-                  harmonics=tuple(tuple(h) for h in _LOADS["compressor"]["harmonics"]))
-STEERING = dict(mean=_LOADS["steering"]["mean"],
-                harmonics=tuple(tuple(h) for h in _LOADS["steering"]["harmonics"]))
-# FIP and coolant pump: tables (from urdf/, {rpm} for the speed); the crank speed likewise
-LOAD_TABLES = {name: load["file"] for name, load in _LOADS.items() if "file" in load}
-DRIVE_TABLE = _SPEC["drive"]["file"]
-# Coolant pump, centrifugal: T = T_ref (n / n_ref)^2, 12 N m at 2000 rpm engine speed, with a
-# 7-blade ripple of 3 % of the mean.
-COOLANT = dict(torque_at_2000=12.0, blades=7, ripple=0.03)

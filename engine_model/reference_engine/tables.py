@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .crank_train import FIRING_ANGLE
 from .engine_urdf import lobe_phase, table_lift
 from .spec import (BSFC, COOLANT, ENGINE, FIP_RATIO, FUEL_DENSITY, GAS_RAMP_DEG, PUMP,
-                   ROCKER_RATIO, VALVES)
+                   ROCKER_RATIO, VALVES, VALVETRAIN)
 
 
 def fip_delivery(rpm: float) -> float:
@@ -24,7 +23,7 @@ def fip_delivery(rpm: float) -> float:
 def cam_phase(kind: str, cylinder: int) -> float:
     """cam_phase (deg) of a group: the lift tables have their nose at 180 deg of cam angle;
     cylinder c's lobe nose is at (firing angle + lobe centre) / 2 of cam angle."""
-    return lobe_phase(FIRING_ANGLE[cylinder], VALVES[kind].lobe.centre_deg)
+    return lobe_phase(VALVETRAIN.firing_angle[cylinder], VALVES[kind].lobe.centre_deg)
 
 
 def cam_table(kind: str):

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .crank_train import FIRING_ANGLE
 from .engine_urdf import FIRST_CYLINDER_Z, NS, VALVE_OFFSET, inertial_xml, valve_group
 from .geometry import centres
-from .spec import CAMSHAFT_INERTIA, CYLINDER_PITCH, GAS_TABLE, LIFT_TABLES, VALVES
+from .spec import CAMSHAFT, GAS_TABLE, LIFT_TABLES, VALVES, VALVETRAIN
 from .tables import cam_lift, cam_phase
 
 
@@ -29,10 +28,10 @@ def valve_group_model(groups, rpm: float, gas_rpm: int, start_cam_deg: float = 0
         b, e, s = valve_group(
             f"cyl{cyl}_{kind}", VALVES[kind], "camshaft_rot", phase, LIFT_TABLES[kind],
             (x + VALVE_OFFSET * (2 * kinds.index(kind) - 1), y - 0.10,
-             FIRST_CYLINDER_Z - (6 - cyl) * CYLINDER_PITCH),
+             FIRST_CYLINDER_Z - (6 - cyl) * VALVETRAIN.cylinder_pitch),
             cam_lift(kind, start_cam_deg - phase), omega,
             GAS_TABLE.replace("{rpm}", str(gas_rpm)) if kind == "ex" else None,
-            FIRING_ANGLE[cyl] / 2, preload_scale)
+            VALVETRAIN.firing_angle[cyl] / 2, preload_scale)
         bodies.append(b)
         elements += e
         initial += s
@@ -40,7 +39,7 @@ def valve_group_model(groups, rpm: float, gas_rpm: int, start_cam_deg: float = 0
              "<!-- valve groups of timing_train_i6 on a driven camshaft "
              "(engine_model.reference_engine valve_group_model) -->",
              f'<robot name="valve_groups" xmlns:em="{NS}">', '  <link name="world"/>',
-             f'  <link name="camshaft">{inertial_xml(5.0, CAMSHAFT_INERTIA, ixx=0.05)}</link>',
+             f'  <link name="camshaft">{inertial_xml(5.0, CAMSHAFT.inertia, ixx=0.05)}</link>',
              f'  <joint name="camshaft_rot" type="continuous"><parent link="world"/><child '
              f'link="camshaft"/><origin xyz="{x:.9g} {y:.9g} 0"/><axis xyz="0 0 1"/></joint>']
     lines += bodies + elements
