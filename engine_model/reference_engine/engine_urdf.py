@@ -22,6 +22,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from engine_model.loader import CAM_COLUMNS, LOAD_COLUMNS
+from engine_model.paths import resolve_reference
 from engine_model.tables import read_periodic_table
 
 from .layout import disc_blank
@@ -71,28 +72,32 @@ def lobe_phase(firing_deg: float, lobe_centre_deg: float) -> float:
     return float(np.mod((firing_deg + lobe_centre_deg) / 2 - 180.0, 360.0))
 
 
-def engine_text(spec, meshes, camshaft, valvetrain, firing_angle, tables_from: Path,
+def engine_text(spec, meshes, camshaft, valvetrain, firing_angle, source: Path,
                 note: str = "") -> str:
     """The model file of the checked spec: ``meshes`` in the order to write them,
-    ``firing_angle`` {cylinder: crank deg}, tables read from ``tables_from`` (the spec's
-    folder, which the written paths are relative to), ``note`` the header comment."""
-    parts = Parts(spec, meshes, camshaft, valvetrain, firing_angle, tables_from, note)
+    ``firing_angle`` {cylinder: crank deg}, tables read relative to the spec file ``source``
+    (inside its folder tree, as the loader reads them; the URDF goes beside it), ``note``
+    the header comment."""
+    parts = Parts(spec, meshes, camshaft, valvetrain, firing_angle, source, note)
     return parts.text(static_gear_positions(parts.text({}, statics=True)))
 
 
 class Parts:
-    def __init__(self, spec, meshes, camshaft, valvetrain, firing_angle, tables_from, note):
+    """The pieces of one model file, written as the draft for the statics or in full."""
+
+    def __init__(self, spec, meshes, camshaft, valvetrain, firing_angle, source, note):
         self.spec, self.meshes, self.cam, self.vt = spec, meshes, camshaft, valvetrain
         self.note = note or f"{spec.name}: built from its train spec {spec.path}"
-        self.firing, self.folder = firing_angle, Path(tables_from)
+        self.firing, self.source = firing_angle, Path(source)
         self.by = {g.name: g for g in spec.gears}
         self.joint = {g.name: shaft_joint(g, spec.gears) for g in spec.gears
                       if not g.shaft_of}
         self.rpm = spec.drive.speed_rpm
 
     def table(self, file: str, columns):
-        path = self.folder / file.replace("{rpm}", f"{self.rpm:g}")
-        return read_periodic_table(path, columns, str(path))
+        reference = file.replace("{rpm}", f"{self.rpm:g}")
+        path = resolve_reference(reference, self.source, None, "table")
+        return read_periodic_table(path, columns, os.path.normpath(self.source.parent / reference))
 
     def rot(self, name: str) -> str:
         g = self.by[name]

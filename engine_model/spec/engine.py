@@ -29,7 +29,8 @@ def engine_urdf(doc: SpecDocument, spec: TrainSpec, camshaft, valvetrain, target
                        f"URDF beside it, in {folder}")
     note = doc.single("train").data.get("note", "")
     return engine_text(spec, mesh_order(doc, spec), camshaft, valvetrain,
-                       valvetrain.firing_angle, folder, note if isinstance(note, str) else "")
+                       valvetrain.firing_angle, Path(doc.path),
+                       note if isinstance(note, str) else "")
 
 
 def mesh_order(doc: SpecDocument, spec: TrainSpec) -> list[MeshSpec]:
