@@ -304,6 +304,8 @@ def test_layout_errors_name_the_gear(spec):
 
 
 # --- the reference engine's spec: urdf/timing_train_i6.toml ------------------------------
+from engine_model.reference_engine.build import build_urdf as engine_build_urdf  # noqa: E402
+
 REFERENCE = Path(__file__).resolve().parents[1] / "urdf" / "timing_train_i6.toml"
 
 
@@ -412,7 +414,7 @@ def test_another_engine_with_a_camshaft_builds_from_its_spec(tmp_path):
         "firing_order = [1, 5, 3, 6, 2, 4]", "firing_order = [1, 3, 4, 2]")
     spec = tmp_path / "urdf" / "i4.toml"
     spec.write_text(text)
-    urdf = build_urdf(spec)
+    urdf = engine_build_urdf(spec)
     model = em.load_model(_write(tmp_path / "urdf" / "i4.urdf", urdf))
     assert pin.buildModelFromXML(urdf).nv == 9 * 3 + 1 + 2 + 8 * 2 == len(model.joint_names)
     raw = tomllib.loads(text)
@@ -433,3 +435,14 @@ def test_another_engine_with_a_camshaft_builds_from_its_spec(tmp_path):
     assert seated and all(v == pytest.approx(y, rel=1e-8) for v in seated)   # 9 digits written
     w = dict(re.findall(r'joint="(\w+_rot)"[^>]*velocity="([^"]+)"', urdf))
     assert float(w["camshaft_12_rot"]) == pytest.approx(float(w["crank_rot"]) / 2, rel=1e-11)
+
+
+def test_the_train_layer_refuses_a_camshaft_and_says_who_builds_it(tmp_path):
+    path = tmp_path / "engine.toml"
+    path.write_text(REF_TEXT)
+    with pytest.raises(SpecError) as info:
+        build_urdf(path, shown=path.name)
+    assert str(info.value) == (
+        f"engine.toml:{_line(REF_TEXT, '[camshaft]')}: [camshaft]: a camshaft and its valve "
+        "groups are built by engine_model.reference_engine.build_urdf (their static initial "
+        "state needs the system layer)")

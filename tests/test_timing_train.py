@@ -221,12 +221,11 @@ def test_committed_model_and_tables_are_the_reference_engines_output(tmp_path):
 
 
 def test_committed_model_is_its_specs_build_output():
-    """urdf/timing_train_i6.toml is the model's source: ``build_urdf`` of it (the train spec's
-    entry point, which checks the spec and builds it with the reference engine's writer, the
-    path ``tools/make_timing_train.py`` takes) gives the committed file, within what another
-    CPU's round-off can change (``_differences``; byte for byte on the machine that wrote it)."""
-    from engine_model.spec import build_urdf
-    built = build_urdf(ROOT / "urdf" / "timing_train_i6.toml")
+    """urdf/timing_train_i6.toml is the model's source: ``build_urdf`` of it (which checks the
+    spec and builds it with the writer of any spec with a camshaft, the path
+    ``tools/make_timing_train.py`` takes) gives the committed file, within what another CPU's
+    round-off can change (``_differences``; byte for byte on the machine that wrote it)."""
+    built = reference_engine.build_urdf(ROOT / "urdf" / "timing_train_i6.toml")
     bad = _differences(MODEL.read_text(), built, csv=False)
     assert not bad, "; ".join(bad[:5])
 

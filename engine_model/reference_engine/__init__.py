@@ -16,7 +16,7 @@ The names below are imported on first use, so that the general pieces (``layout`
 """
 import importlib
 
-_WHERE = {"MODEL": "files", "out_of_date": "files", "outputs": "files",
+_WHERE = {"build_urdf": "build", "MODEL": "files", "out_of_date": "files", "outputs": "files",
           "write_outputs": "files", "backlash_iso_tr_10064": "layout", "place_gear": "layout",
           "urdf_text": "files", "valve_group_model": "valvetrain_urdf"}
 

@@ -23,11 +23,11 @@ from scipy.interpolate import CubicSpline
 
 from engine_model.loader import CAM_COLUMNS, LOAD_COLUMNS
 from engine_model.paths import resolve_reference
+from engine_model.spec.valves import valve_statics
 from engine_model.tables import read_periodic_table
 
 from .layout import disc_blank
 from .statics import static_gear_positions
-from .valvetrain import valve_statics
 
 NS = "urn:engine-model:gear-train:1"
 STEEL_DENSITY = 7850.0          # kg/m^3, the blank in a gear's comment

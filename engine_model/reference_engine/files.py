@@ -5,8 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from engine_model.spec import build_urdf
-
+from .build import build_urdf
 from .spec import SOURCE, SPEEDS
 from .tables import cam_table, coolant_table, crank_table, csv_text, fip_table, gas_table
 

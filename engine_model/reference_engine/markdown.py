@@ -5,8 +5,8 @@ import numpy as np
 
 from .crank_train import orders
 from .geometry import bearing_mass, blank, centres, hub_stiffness, plane, speed_ratios
-from .spec import (BEARING_KINDS, CAMSHAFT, ENGINE, EVO, IVC, MESHES, PUMP, SPEEDS, TRAIN,
-                   VALVES)
+from .build import mesh_order
+from .spec import BEARING_KINDS, CAMSHAFT, DOC, ENGINE, EVO, IVC, PUMP, SPEEDS, TRAIN, VALVES
 from .tables import crank_table, fip_delivery, fip_table
 
 
@@ -25,7 +25,7 @@ def markdown() -> str:
                      f"{g.bore * 1e3:.0f} | {m:.3f} | {J:.4g} | {g.inertia - J:.4g} | "
                      f"{x * 1e3:.2f}, {y * 1e3:.2f} | {ratio[g.name]:+.5g} |")
     lines += ["", "| mesh | gears | centre distance (mm) | backlash j_bn (µm) |", "|---|---|---|---|"]
-    for mesh in MESHES:
+    for mesh in mesh_order(DOC, TRAIN):
         lines.append(f"| {mesh.name} | {mesh.gear_a} – {mesh.gear_b} | "
                      f"{mesh.centre_distance * 1e3:.3f} | {mesh.backlash * 1e6:.1f} |")
     lines += ["", "| bearing | k (N/m) | ζ | mass on it (kg) | c (N s/m) | kind |",

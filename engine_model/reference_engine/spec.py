@@ -28,7 +28,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from engine_model.spec.document import read_document
-from engine_model.spec.engine import mesh_order
 from engine_model.spec.train import read_train
 from engine_model.spec.valvetrain import read_valvetrain
 
@@ -36,10 +35,9 @@ from .crank_train import CrankTrain
 from .fip_pump import Pump
 
 SOURCE = Path(__file__).resolve().parents[2] / "urdf" / "timing_train_i6.toml"
-_DOC = read_document(SOURCE, "urdf/timing_train_i6.toml")
-TRAIN = read_train(_DOC)                               # gears, meshes, drive, loads laid out
-CAMSHAFT, VALVETRAIN = read_valvetrain(_DOC, TRAIN)    # segments, valve groups
-MESHES = mesh_order(_DOC, TRAIN)                       # in the order the model lists them
+DOC = read_document(SOURCE, "urdf/timing_train_i6.toml")
+TRAIN = read_train(DOC)                               # gears, meshes, drive, loads laid out
+CAMSHAFT, VALVETRAIN = read_valvetrain(DOC, TRAIN)    # segments, valve groups
 
 SPEEDS = tuple(range(600, 2001, 100))     # rpm, the speeds the tables are written for
 MODULE = TRAIN.gears[0].module            # m, every gear's

@@ -12,7 +12,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from .document import SpecError, read_document
-from .engine import engine_urdf
 from .train import TrainSpec, blank, read_train
 from .valvetrain import read_valvetrain
 from .writer import write_urdf
@@ -35,7 +34,9 @@ def build_urdf(path: str | Path, out: str | Path | None = None, shown: str | Non
     doc = read_document(path, shown)
     spec = read_train(doc)
     target = Path(out).parent if out is not None else path.parent
-    camshaft, valvetrain = read_valvetrain(doc, spec)
+    camshaft, _ = read_valvetrain(doc, spec)
     if camshaft is not None:
-        return engine_urdf(doc, spec, camshaft, valvetrain, target)
+        raise doc.single("camshaft").fail(
+            "a camshaft and its valve groups are built by engine_model.reference_engine."
+            "build_urdf (their static initial state needs the system layer)")
     return write_urdf(spec, path.name, path.parent.absolute(), target.absolute())

@@ -18,7 +18,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from ..gears import GearPair
-from ..reference_engine.layout import backlash_iso_tr_10064, tube_torsional_stiffness
+from .design import backlash_iso_tr_10064, tube_torsional_stiffness
 from .document import Section, SpecDocument, SpecError, did_you_mean
 
 STEEL_DENSITY = 7850.0          # kg/m^3 (solid steel blank)

@@ -5,17 +5,17 @@ each carrying the lobes of some cylinders; ``[valvetrain]`` the data every valve
 (rocker, springs, stiffnesses), ``[[valve]]`` one kind of valve (its lobe, masses and the lift
 table its cam contacts read), any shared key overridden per kind. Every cylinder a segment
 carries gets one valve group of each kind. The physics of a group (masses, reduced
-stiffnesses, statics) is ``engine_model.reference_engine.valvetrain``'s. Keys:
+stiffnesses, statics) is ``valves``'s. Keys:
 docs/train-spec.md, "Camshaft and valvetrain".
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..reference_engine.layout import tube_torsional_stiffness
-from ..reference_engine.valvetrain import Lobe, ValveGroup
+from .design import tube_torsional_stiffness
 from .document import Section, SpecDocument, did_you_mean
 from .train import TrainSpec
+from .valves import Lobe, ValveGroup
 
 CAMSHAFT_KEYS = ("gear", "diameter", "shear_modulus", "mass", "inertia", "damping_ratio",
                  "friction", "segments", "note")

@@ -1,4 +1,5 @@
-"""Cam lobes and valve groups of the reference engine: the lift profile and the statics.
+"""Cam lobes and valve groups: the lift profile and the statics (the reference engine's
+model, docs/timing-train.md; a spec's [valvetrain] and [[valve]] give the numbers).
 
 Lift at the valve; the cam lift is the valve lift divided by the rocker ratio. A lobe is
 symmetric about its centre. Over each half (theta from the lift's start to the nose) the
@@ -13,8 +14,7 @@ A1 and A2 are solved so that the velocity is zero at the nose and the lift there
 valve lift. The lift is C2 everywhere (zero velocity and acceleration on the base circle).
 
 A valve group is two valves under a bridge with a third of their springs, opened by one
-roller rocker arm reduced to the valve side (``rocker_mass``); the numbers are in
-``spec.VALVES``.
+roller rocker arm reduced to the valve side (``rocker_mass``).
 """
 from __future__ import annotations
 
