@@ -32,9 +32,10 @@ MESH_DEFAULTS = ("backlash", "damping_ratio", "law")
 DEFAULT_KEYS = GEAR_DEFAULTS + MESH_DEFAULTS + ("plane_spacing",)
 GEAR_KEYS = ("name", "teeth", "mass", "inertia", "added_inertia", "at", "mesh_with", "angle",
              "shaft", "plane", "shaft_stiffness", "shaft_damping", "bearings", "note") \
-    + GEAR_DEFAULTS + ("bearing_damping_ratio", "shaft_tube", "shaft_damping_ratio")
+    + GEAR_DEFAULTS
 MESH_KEYS = ("gears", "name", "backlash", "stiffness", "damping", "damping_ratio", "law")
 DRIVE_KEYS = ("gear", "speed_rpm", "file", "scale", "harmonics")
+GEAR_KEYS += ("bearing_damping_ratio", "shaft_tube", "shaft_damping_ratio")   # _ratio_damping
 LOAD_KEYS = ("name", "gear", "torque", "file", "scale", "phase", "mean", "harmonics", "note")
 LAWS = ("thesis", "elastobacklash")
 
