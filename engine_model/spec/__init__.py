@@ -4,8 +4,9 @@
 
 ``read_spec`` checks every key (one line naming file, line and key, with "did you mean") and
 lays the train out (gear centres from the operating centre distances, blanks, nominal speeds,
-load signs); ``build_urdf`` writes it as the URDF text every other command reads. The keys:
-docs/train-spec.md.
+load signs); ``build_urdf`` writes it as the URDF text every other command reads (a spec with
+a [camshaft] and valve groups: ``engine_model.reference_engine.build_urdf``, whose static
+initial state needs the system layer). The keys: docs/train-spec.md.
 """
 from __future__ import annotations
 
