@@ -301,3 +301,148 @@ def test_layout_errors_name_the_gear(spec):
     loop = FOUR + '\n[[mesh]]\ngears = ["cam", "pump"]\n'
     assert message(spec(loop)).startswith("train.toml:31: gear 'pump': the meshes give this gear "
                                           "two speeds")
+
+
+# --- the reference engine's spec: urdf/timing_train_i6.toml ------------------------------
+from engine_model.reference_engine.build import build_urdf as engine_build_urdf  # noqa: E402
+
+REFERENCE = Path(__file__).resolve().parents[1] / "urdf" / "timing_train_i6.toml"
+
+
+def test_reference_spec_derives_the_train_from_its_design_inputs():
+    """Centre distances m (z1 + z2) / 2, ISO/TR 10064-2 backlash j = 2/3 (0.06 + 0.0005 a +
+    0.03 m) mm (a, m in mm), bearing damping 2 zeta sqrt(k m) with m the blank masses on the
+    bearing, the hub G pi (D^4 - d^4) / (32 L): computed here from the TOML's raw numbers and
+    compared with what the spec reader derives (a few roundings apart: 1e-12)."""
+    import tomllib
+    raw = tomllib.loads(REFERENCE.read_text())
+    gears = {g["name"]: g for g in raw["gear"]}
+    m = raw["defaults"]["module"]
+    t = read_spec(REFERENCE)
+    by = {g.name: g for g in t.gears}
+    for mesh in t.meshes:
+        a = m * (gears[mesh.gear_a]["teeth"] + gears[mesh.gear_b]["teeth"]) / 2
+        ca, cb = by[mesh.gear_a].centre, by[mesh.gear_b].centre
+        assert math.hypot(ca[0] - cb[0], ca[1] - cb[1]) == pytest.approx(a, abs=1e-12)
+        j = 2 / 3 * (0.06 + 0.0005 * a * 1e3 + 0.03 * m * 1e3) * 1e-3
+        assert mesh.backlash == pytest.approx(j, rel=1e-12)
+
+    def blank_mass(g):
+        d = m * g["teeth"]
+        return 7850 * math.pi / 4 * (d * d - g["bore"] ** 2) * g["face_width"]
+    hub = gears["idler1b"]
+    for name, g in gears.items():
+        if "shaft" in g:
+            continue
+        on_bearing = blank_mass(g) + sum(blank_mass(r) for r in gears.values()
+                                         if r.get("shaft") == name)
+        c = 2 * g["bearing_damping_ratio"] * math.sqrt(g["bearing_stiffness"] * on_bearing)
+        assert by[name].bearing_damping == pytest.approx(c, rel=1e-12)
+    D, d, L = hub["shaft_tube"]
+    assert by["idler1b"].shaft_stiffness == pytest.approx(
+        80e9 * math.pi * (D ** 4 - d ** 4) / 32 / L, rel=1e-12)
+
+
+def _line(text: str, needle: str) -> int:
+    return text[:text.index(needle)].count("\n") + 1
+
+
+REF_TEXT = REFERENCE.read_text() if REFERENCE.exists() else ""
+
+
+@pytest.mark.parametrize("old, new, key_line, expected", [
+    ('gear = "cam"\ndiameter', 'gear = "cams"\ndiameter', 'gear = "cams"',
+     "[camshaft]: gear: no gear named 'cams'; did you mean 'cam'?"),
+    ("cylinders = [3, 4]", "cylinders = [3, 5]", "segments = [",
+     "camshaft segment 'camshaft_34': cylinder 5 is already carried by another segment"),
+    ("valve_lift = 14.0e-3", "valve_lift = 14.0", "valve_lift = 14.0",
+     "valve #1: valve_lift 14 m is implausible; was it given in mm?"),
+    ("valve_mass = 0.16", "valve_mas = 0.16", "valve_mas = 0.16",
+     "valve #2: unknown key 'valve_mas'; did you mean 'valve_mass'?"),
+    ("spring_rate = 45e3", "spring_rate = -45e3", "spring_rate = -45e3",
+     "[valvetrain]: 'spring_rate' must be > 0 N/m, got -45000.0"),
+    ("spring_rate = 45e3", "spring_rte = 45e3", "spring_rte = 45e3",
+     "[valvetrain]: unknown key 'spring_rte'; did you mean 'spring_rate'?"),
+    ("[[valve]]\nkind = \"in\"", "[[valve]]\nkind = \"in\"\nspring_rate = 0",
+     "spring_rate = 0",
+     "valve #1: 'spring_rate' must be > 0 N/m, got 0.0"),
+    ("firing_order = [1, 5, 3, 6, 2, 4]", "firing_order = [1, 5, 3, 6, 2]", "firing_order",
+     "[valvetrain]: 'firing_order' must list each cylinder the camshaft carries (1, 2, 3, 4, "
+     "5, 6) once, got [1, 5, 3, 6, 2]"),
+    ("seat_stiffness = 3.0e8", "# seat_stiffness = 3.0e8", "[[valve]]",
+     "valve #1: needs 'seat_stiffness' (here or in [valvetrain])"),
+    ("shaft_tube = [0.080, 0.050, 0.040]", "shaft_tube = [0.050, 0.080, 0.040]", "shaft_tube",
+     "gear 'idler1b': 'shaft_tube' must be [outer, inner, length] in m with outer > inner "
+     ">= 0 and length > 0, got [0.05, 0.08, 0.04]"),
+    ("bearing_damping_ratio = 0.20   # of the mass", "bearing_damping_ratio = 0.2\n"
+     "bearing_damping = 100 # of the mass", "bearing_damping_ratio = 0.2\n",
+     "gear 'idler1a': give bearing_damping or bearing_damping_ratio, not both"),
+])
+def test_bad_values_in_the_valvetrain_sections_name_file_line_and_key(tmp_path, old, new,
+                                                                       key_line, expected):
+    assert old in REF_TEXT
+    text = REF_TEXT.replace(old, new, 1)
+    path = tmp_path / "engine.toml"
+    path.write_text(text)
+    assert message(path) == f"engine.toml:{_line(text, key_line)}: {expected}"
+
+
+I4_SEGMENTS = """segments = [{ name = "camshaft_34", length = 0.22, cylinders = [3, 4] },
+            { name = "camshaft_12", length = 0.32, cylinders = [1, 2] }]"""
+
+
+def test_another_engine_with_a_camshaft_builds_from_its_spec(tmp_path):
+    """A four-cylinder variant of the reference spec (two camshaft segments, firing order
+    1-3-4-2) builds with the same writer: 8 valve groups, each cam phased by its firing angle
+    (cam_phase = (720/4 k + lobe centre)/2 - 180 mod 360, the lift tables' nose at 180 deg),
+    a valve on its base circle at the seated statics solved here (rocker: -k_c y - (k_c +
+    k_l) r = F_0; valve: -(k_s + k_seat) y + k_l r = P - F_0), the camshaft at half the
+    crank's speed."""
+    import re
+    import shutil
+    import tomllib
+    (tmp_path / ".engine-model-root").touch()
+    (tmp_path / "urdf").mkdir()
+    (tmp_path / "torques").mkdir()
+    committed = REFERENCE.parents[1] / "torques"
+    for name in ("cam_intake.csv", "cam_exhaust.csv", "fip_1200.csv", "coolant_1200.csv",
+                 "crank_speed_1200.csv", "gas_exhaust_1200.csv"):
+        shutil.copy(committed / name, tmp_path / "torques" / name)
+    start = REF_TEXT.index("segments = [")
+    end = REF_TEXT.index("}]", start) + 2
+    text = (REF_TEXT[:start] + I4_SEGMENTS + REF_TEXT[end:]).replace(
+        "firing_order = [1, 5, 3, 6, 2, 4]", "firing_order = [1, 3, 4, 2]")
+    spec = tmp_path / "urdf" / "i4.toml"
+    spec.write_text(text)
+    urdf = engine_build_urdf(spec)
+    model = em.load_model(_write(tmp_path / "urdf" / "i4.urdf", urdf))
+    assert pin.buildModelFromXML(urdf).nv == 9 * 3 + 1 + 2 + 8 * 2 == len(model.joint_names)
+    raw = tomllib.loads(text)
+    centre = {v["kind"]: v["lobe_centre"] for v in raw["valve"]}
+    firing = {1: 0.0, 3: 180.0, 4: 360.0, 2: 540.0}
+    phases = dict(re.findall(r'name="(cyl\d_\w+)_cam".*?cam_phase="([^"]+)"', urdf))
+    assert len(phases) == 8
+    for name, phase in phases.items():
+        cyl, kind = int(name[3]), name.split("_")[1]
+        assert float(phase) == pytest.approx(((firing[cyl] + centre[kind]) / 2 - 180) % 360,
+                                             abs=1e-9)
+    vt = raw["valvetrain"]
+    kc = vt["cam_contact_stiffness"] / vt["rocker_ratio"] ** 2
+    kl, kseat, F0 = vt["link_stiffness"], vt["seat_stiffness"], vt["adjuster_force"]
+    ks, P = 2 * vt["spring_rate"], 2 * vt["spring_preload"]
+    y, _ = np.linalg.solve([[-kc, -(kc + kl)], [-(ks + kseat), kl]], [F0, P - F0])
+    seated = [float(v) for v in re.findall(r'_valve" position="([^"]+)" velocity="0"', urdf)]
+    assert seated and all(v == pytest.approx(y, rel=1e-8) for v in seated)   # 9 digits written
+    w = dict(re.findall(r'joint="(\w+_rot)"[^>]*velocity="([^"]+)"', urdf))
+    assert float(w["camshaft_12_rot"]) == pytest.approx(float(w["crank_rot"]) / 2, rel=1e-11)
+
+
+def test_the_train_layer_refuses_a_camshaft_and_says_who_builds_it(tmp_path):
+    path = tmp_path / "engine.toml"
+    path.write_text(REF_TEXT)
+    with pytest.raises(SpecError) as info:
+        build_urdf(path, shown=path.name)
+    assert str(info.value) == (
+        f"engine.toml:{_line(REF_TEXT, '[camshaft]')}: [camshaft]: a camshaft and its valve "
+        "groups are built by engine_model.reference_engine.build_urdf (their static initial "
+        "state needs the system layer)")

@@ -220,6 +220,23 @@ def test_committed_model_and_tables_are_the_reference_engines_output(tmp_path):
     assert reference_engine.out_of_date(tmp_path) == []
 
 
+def test_committed_model_is_its_specs_build_output():
+    """urdf/timing_train_i6.toml is the model's source: ``build_urdf`` of it (which checks the
+    spec and builds it with the writer of any spec with a camshaft, the path
+    ``tools/make_timing_train.py`` takes) gives the committed file, within what another CPU's
+    round-off can change (``_differences``; byte for byte on the machine that wrote it)."""
+    built = reference_engine.build_urdf(ROOT / "urdf" / "timing_train_i6.toml")
+    bad = _differences(MODEL.read_text(), built, csv=False)
+    assert not bad, "; ".join(bad[:5])
+
+
+def test_the_valvetrain_fires_in_the_crank_trains_order():
+    """The spec's firing order (valve timing) and the crank-train model's (the gas torques of
+    the speed tables) are one engine's: 720/6 deg apart, 1-5-3-6-2-4."""
+    from engine_model.reference_engine.crank_train import FIRING_ANGLE
+    assert spec.VALVETRAIN.firing_angle == FIRING_ANGLE
+
+
 def test_committed_file_differences_are_found():
     """The comparison above catches a changed digit beyond the tolerance and changed text."""
     text = (ROOT / "torques" / "fip_1200.csv").read_text()

@@ -4,8 +4,9 @@
 
 ``read_spec`` checks every key (one line naming file, line and key, with "did you mean") and
 lays the train out (gear centres from the operating centre distances, blanks, nominal speeds,
-load signs); ``build_urdf`` writes it as the URDF text every other command reads. The keys:
-docs/train-spec.md.
+load signs); ``build_urdf`` writes it as the URDF text every other command reads (a spec with
+a [camshaft] and valve groups: ``engine_model.reference_engine.build_urdf``, whose static
+initial state needs the system layer). The keys: docs/train-spec.md.
 """
 from __future__ import annotations
 
@@ -13,20 +14,30 @@ from pathlib import Path
 
 from .document import SpecError, read_document
 from .train import TrainSpec, blank, read_train
+from .valvetrain import read_valvetrain
 from .writer import write_urdf
 
 __all__ = ["SpecError", "TrainSpec", "read_spec", "build_urdf", "blank"]
 
 
 def read_spec(path: str | Path, shown: str | None = None) -> TrainSpec:
-    """The laid-out train of a spec file."""
-    return read_train(read_document(Path(path), shown))
+    """The laid-out train of a spec file (its camshaft and valvetrain checked too)."""
+    doc = read_document(Path(path), shown)
+    spec = read_train(doc)
+    read_valvetrain(doc, spec)
+    return spec
 
 
 def build_urdf(path: str | Path, out: str | Path | None = None, shown: str | None = None) -> str:
     """URDF text for the spec at ``path``; table paths are rewritten relative to the folder
     of ``out`` (default: the spec's own folder, where the URDF would stand beside it)."""
     path = Path(path)
-    spec = read_spec(path, shown)
+    doc = read_document(path, shown)
+    spec = read_train(doc)
     target = Path(out).parent if out is not None else path.parent
+    camshaft, _ = read_valvetrain(doc, spec)
+    if camshaft is not None:
+        raise doc.single("camshaft").fail(
+            "a camshaft and its valve groups are built by engine_model.reference_engine."
+            "build_urdf (their static initial state needs the system layer)")
     return write_urdf(spec, path.name, path.parent.absolute(), target.absolute())
