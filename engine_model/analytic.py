@@ -179,71 +179,179 @@ def homogeneous_response(model: GearTrain, t: np.ndarray) -> dict[str, np.ndarra
     return out
 
 
-def excitation_orders(model: GearTrain) -> list[tuple[str, float]]:
-    """(name, order per revolution of the drive) of each mesh's tooth passing and each
-    periodic load, from the nominal speed ratios. Needs a drive."""
+@dataclass(frozen=True)
+class Excitation:
+    """An excitation order per revolution of a reference joint: a mesh's tooth passing
+    (teeth x speed ratio), a harmonic of a load or of the drive's speed table (the table's
+    dominant orders, engine_model.orders.table_orders, x the ratio of the joint it follows)."""
+    name: str          # e.g. "mesh crank_idler1 (tooth)", "load fip x4", "drive crank_rot x3"
+    order: float       # per revolution of the reference
+    kind: str          # "mesh", "load" or "drive"
+    source: str        # the mesh, load or driven joint
+
+
+def speed_ratios(model: GearTrain, reference: str | None = None, signed: bool = False
+                 ) -> tuple[str, dict]:
+    """(reference joint, joint -> |nominal speed| / |reference's|, or signed / |reference's|
+    with ``signed``); the default reference is the drive's joint."""
+    from .errors import EngineModelError
     sys = build_system(model)
-    if len(sys.drive_dof) == 0:
-        from .errors import EngineModelError
-        raise EngineModelError(f"model '{model.name}': a Campbell diagram needs an <em:drive>")
-    ref = abs(sys.omega_nominal[sys.drive_dof[0]])
-    ratio = {name: abs(w) / ref for name, w in zip(sys.joint_names, sys.omega_nominal)}
-    from .kinematics import rotation_joint
+    if reference is None:
+        if len(sys.drive_dof) == 0:
+            raise EngineModelError(f"model '{model.name}': excitation orders need an "
+                                   f"<em:drive> (or a reference joint)")
+        reference = sys.joint_names[sys.drive_dof[0]]
+    if reference not in sys.joint_names:
+        from .errors import NameLookupError
+        raise NameLookupError("joint", reference, sys.joint_names)
+    ref = abs(sys.omega_nominal[sys.joint_names.index(reference)])
+    if not ref > 0:
+        raise EngineModelError(f"model '{model.name}': joint '{reference}' has no nominal "
+                               f"speed; it cannot be an order reference")
+    return reference, {n: (w if signed else abs(w)) / ref
+                       for n, w in zip(sys.joint_names, sys.omega_nominal)}
+
+
+def link_speed_ratio(model: GearTrain, link: str, ratio: dict) -> float:
+    """A body's absolute speed ratio: the sum over the rotational joints between it and the
+    root (parallel axes, as in a gear train), so that a gear on a hub spring or a compound
+    idler's second gear turns with the shaft it sits on."""
+    joints = model.bodies.joints if model.bodies is not None else model.joints
+    by_child = {j.child: j for j in joints}
+    total, current = 0.0, link
+    for _ in range(len(by_child) + 1):
+        joint = by_child.get(current)
+        if joint is None:
+            break
+        if joint.is_rotational and joint.name in ratio:
+            total += ratio[joint.name]
+        current = joint.parent
+    return abs(total)
+
+
+def excitations(model: GearTrain, reference: str | None = None) -> list[Excitation]:
+    """Every mesh's tooth order, the drive table's and each load's dominant orders, per
+    revolution of ``reference`` (default: the drive's joint), from the nominal speed ratios.
+    Time harmonics (a frequency, not an order) are left out."""
+    from .orders import table_orders
+    reference, signed = speed_ratios(model, reference, signed=True)
+    ratio = {name: abs(r) for name, r in signed.items()}
     gears = {g.link: g for g in model.gears}
-    orders = []
+    out = []
     for mesh in model.meshes:
-        joint = rotation_joint(model, mesh.gear_a)
-        orders.append((f"mesh {mesh.name} (tooth)", gears[mesh.gear_a].teeth * ratio[joint]))
+        out.append(Excitation(f"mesh {mesh.name} (tooth)", gears[mesh.gear_a].teeth
+                              * link_speed_ratio(model, mesh.gear_a, signed), "mesh", mesh.name))
+    for drive in model.drives:
+        if drive.table is not None:
+            for k, _ in table_orders(drive.table):
+                out.append(Excitation(f"drive {drive.joint} x{k:g}", k * ratio[drive.joint],
+                                      "drive", drive.joint))
     for load in model.loads:
+        joint = load.angle_source
         if load.kind == "table":
-            per_rev = 2 * np.pi / load.table.period
-            orders.append((f"load {load.name}", per_rev * ratio[load.joint]))
+            for k, _ in table_orders(load.table):
+                out.append(Excitation(f"load {load.name} x{k:g}", k * ratio[joint], "load",
+                                      load.name))
         elif load.kind == "harmonic":
             for h in load.harmonics:
                 if not h.in_time:
-                    orders.append((f"load {load.name} x{h.order:g}", h.order * ratio[load.joint]))
-    return orders
+                    out.append(Excitation(f"load {load.name} x{h.order:g}",
+                                          h.order * ratio[joint], "load", load.name))
+    return out
+
+
+def excitation_orders(model: GearTrain, reference: str | None = None
+                      ) -> list[tuple[str, float]]:
+    """(name, order per revolution of ``reference``, default the drive) of each
+    excitation (see ``excitations``)."""
+    return [(e.name, e.order) for e in excitations(model, reference)]
+
+
+def order_lines(items: list[Excitation], rtol: float = 1e-9) -> list[tuple[float, str, str]]:
+    """One line per distinct order: (order, kind, label naming every excitation on it);
+    meshes of one chain share their tooth-passing order, the six cylinders their gas order."""
+    lines: list[list] = []
+    for e in sorted(items, key=lambda e: (e.order, e.kind)):
+        if lines and abs(e.order - lines[-1][0]) <= rtol * e.order and lines[-1][1] == e.kind:
+            lines[-1][2].append(e.name.split(" ")[1])
+        else:
+            lines.append([e.order, e.kind, [e.name.split(" ")[1]]])
+    out = []
+    for order, kind, names in lines:
+        plural = {"mesh": "meshes", "load": "loads", "drive": "drive"}[kind]
+        shown = ", ".join(names[:3]) + (f" +{len(names) - 3}" if len(names) > 3 else "")
+        out.append((float(order), kind, f"{plural if len(names) > 1 else kind} {shown}"))
+    return out
+
+
+LINE_STYLES = {"mesh": "-", "load": "--", "drive": "-."}
+
+
+def campbell_figure(model: GearTrain, speeds_rpm: np.ndarray, flank: Flank = "drive"):
+    """The Campbell diagram's figure: one line f = order x speed / 60 per distinct order
+    (meshes solid, loads dashed, drive dash-dotted, each its own colour and label) and the
+    natural frequencies as horizontal dotted lines."""
+    from .plots import line_colours, pyplot
+    plt = pyplot()
+    result = modes(model, flank)
+    lines = order_lines(excitations(model))
+    speeds = np.asarray(speeds_rpm, float)
+    fig, ax = plt.subplots(figsize=(9, 6))
+    colours = line_colours()
+    freqs = [result.frequencies_hz[i] for i in result.oscillating]
+    top = max([order * speeds.max() / 60.0 for order, *_ in lines] + freqs + [1.0])
+    for n, (order, kind, label) in enumerate(lines):
+        ax.plot(speeds, order * speeds / 60.0, LINE_STYLES[kind], color=colours[n % len(colours)],
+                lw=1.6 if kind == "drive" else 1.1, label=f"order {order:.4g}: {label}")
+    for f in freqs:
+        ax.axhline(f, color="0.4", lw=0.6, ls=":")
+    ax.set_ylim(0, top * 1.02)
+    ax.set_xlim(speeds.min(), speeds.max())
+    ax.set_xlabel("drive speed (rpm)")
+    ax.set_ylabel("frequency (Hz)")
+    ax.set_title(f"{model.name}: Campbell diagram ({len(freqs)} natural frequencies dotted, "
+                 f"{flank} flank)", fontsize=10)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    ax.grid(alpha=0.3)
+    return fig
 
 
 def campbell_plot(model: GearTrain, path, speeds_rpm: np.ndarray, flank: Flank = "drive"):
     """Natural frequencies against the excitation orders over drive speed (PNG)."""
-    from .plots import pyplot, save_figure
-    plt = pyplot()
-    result = modes(model, flank)
-    orders = excitation_orders(model)
-    speeds = np.asarray(speeds_rpm, float)
-    fig, ax = plt.subplots(figsize=(8, 5.5))
-    top = 0.0
-    for name, order in orders:
-        f = order * speeds / 60.0
-        ax.plot(speeds, f, lw=1, label=f"{name}: order {order:.4g}")
-        top = max(top, f.max())
-    freqs = [result.frequencies_hz[i] for i in result.oscillating]
-    for f in freqs:
-        ax.axhline(f, color="k", lw=0.8, ls="--")
-    ax.set_ylim(0, max(top, max(freqs, default=1.0)) * 1.05)
-    ax.set_xlabel("drive speed (rpm)")
-    ax.set_ylabel("frequency (Hz)")
-    ax.set_title(f"{model.name}: Campbell diagram (dashed: natural frequencies, {flank} flank)",
-                 fontsize=10)
-    ax.legend(fontsize=7, loc="upper left")
-    ax.grid(alpha=0.3)
-    return save_figure(fig, path)
+    from .plots import save_figure
+    return save_figure(campbell_figure(model, speeds_rpm, flank), path)
 
 
-def mode_plot(result: Modes, path, count: int = 6):
-    """Bar charts of the first ``count`` elastic mode shapes (kinetic-energy shares)."""
-    from .plots import pyplot, save_figure
+MODE_PANELS = 12
+
+
+def mode_figure(result: Modes, count: int | None = MODE_PANELS):
+    """Bar charts of the elastic mode shapes (kinetic-energy shares), the lowest ``count``
+    (None: every one); the title says how many were left out."""
+    from .plots import pyplot
     plt = pyplot()
-    idx = result.oscillating[:count]
-    fig, axes = plt.subplots(len(idx), 1, figsize=(8, 1.8 * max(len(idx), 1) + 0.5),
-                             squeeze=False, sharex=True)
+    total = len(result.oscillating)
+    idx = result.oscillating if count is None else result.oscillating[:count]
     names = list(result.joint_names)
-    for ax, i in zip(axes[:, 0], idx):
+    fig, axes = plt.subplots(len(idx), 1, figsize=(max(8, 0.18 * len(names) + 2),
+                                                   1.6 * max(len(idx), 1) + 1.2),
+                             squeeze=False, sharex=True)
+    for rank, (ax, i) in enumerate(zip(axes[:, 0], idx), start=1):
         share = result.shape_energy(i)
         ax.bar(range(len(names)), [share[n] for n in names], color="tab:blue")
-        ax.set_title(f"{result.frequencies_hz[i]:.5g} Hz, zeta {result.damping_ratios[i]:.3g}",
-                     fontsize=9, loc="left")
+        ax.set_title(f"mode {rank}: {result.frequencies_hz[i]:.5g} Hz, "
+                     f"zeta {result.damping_ratios[i]:.3g}", fontsize=9, loc="left")
         ax.set_ylim(0, 1)
-    axes[-1, 0].set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=8)
-    return save_figure(fig, path)
+    axes[-1, 0].set_xticks(range(len(names)), names, rotation=90, fontsize=7)
+    left = total - len(idx)
+    shown = (f"all {total} elastic modes" if not left else
+             f"the lowest {len(idx)} of {total} elastic modes ({left} above "
+             f"{result.frequencies_hz[idx[-1]]:.4g} Hz left out)")
+    fig.suptitle(f"mode shapes (kinetic-energy share per joint): {shown}", fontsize=10)
+    return fig
+
+
+def mode_plot(result: Modes, path, count: int | None = MODE_PANELS):
+    """The mode shapes of ``mode_figure`` as a PNG."""
+    from .plots import save_figure
+    return save_figure(mode_figure(result, count), path)

@@ -23,13 +23,19 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from .errors import EngineModelError
+
 SIGNALS = ("mesh_force", "dte", "speed")
 UNITS = {"mesh_force": "N", "dte": "m", "speed": "rad/s"}
 DB_REFERENCE = {"mesh_force": (1.0, "1 N"), "dte": (1e-6, "1 um"), "speed": (1.0, "1 rad/s")}
 DEFAULT_PER_REV = 512
+RUN_UP_VARIATION = 0.05     # (max - min) / mean of the per-revolution speeds: a run-up
+DOMINANT_SHARE = 0.1        # a table's dominant harmonics: >= this share of its largest
+DOMINANT_COUNT = 3          # ... and at most this many of them, strongest first
+TABLE_SAMPLES = 4096        # samples per period for a table's spectrum
 
 
-class OrderError(ValueError):
+class OrderError(EngineModelError, ValueError):
     """A signal or window that cannot give an order spectrum."""
 
 
@@ -178,3 +184,39 @@ def order_map(run, kind: str, name: str, reference: str, *, block_revolutions: i
         rows.append(amplitude)
     return OrderMap(np.array(speeds), orders, np.array(rows), f"{kind}:{name}", unit,
                     reference, block_revolutions)
+
+
+def table_orders(table, share: float = DOMINANT_SHARE, count: int = DOMINANT_COUNT
+                 ) -> list[tuple[float, float]]:
+    """(order per revolution of the table's angle, amplitude) of a periodic table's dominant
+    harmonics: those of at least ``share`` of the largest one (the mean left out), at most
+    ``count``, strongest first. A table of period P holds orders k 2 pi / P (k = 1, 2, ..):
+    a 90 deg FIP table, four strokes per revolution, holds orders 4, 8, ...; a crank speed
+    table over the 720 deg cycle of an inline six holds its firing order 3 and 6, 9, ..."""
+    n = TABLE_SAMPLES
+    samples = table(table.knots[0] + table.period * np.arange(n) / n)
+    amplitude = 2 * np.abs(np.fft.rfft(samples))[1:n // 2] / n
+    if not amplitude.size or amplitude.max() <= 0:
+        return []
+    strongest = np.argsort(-amplitude, kind="stable")[:count]
+    per_rev = 2 * np.pi / table.period
+    return [(float((k + 1) * per_rev), float(amplitude[k])) for k in strongest
+            if amplitude[k] >= share * amplitude.max()]
+
+
+def revolution_speeds(run, reference: str, window: tuple[float, float] | None = None
+                      ) -> np.ndarray:
+    """Mean speed (rpm) of ``reference`` over each whole revolution in the window."""
+    t, theta, *_ = _angle_domain(run, "speed", reference, reference, window)
+    revs = int(math.floor((theta[-1] - theta[0]) / (2 * np.pi) + 1e-9))
+    if revs < 1:
+        raise OrderError(f"the window holds {(theta[-1] - theta[0]) / (2 * np.pi):.3g} "
+                         f"revolutions of '{reference}'; an order spectrum needs at least 1")
+    times = np.interp(theta[0] + 2 * np.pi * np.arange(revs + 1), theta, t)
+    return 60.0 / np.diff(times)
+
+
+def is_run_up(speeds_rpm: np.ndarray, threshold: float = RUN_UP_VARIATION) -> bool:
+    """True when the per-revolution speeds vary by more than ``threshold`` of their mean."""
+    speeds = np.asarray(speeds_rpm, float)
+    return bool(np.ptp(speeds) > threshold * speeds.mean())

@@ -1,4 +1,5 @@
-"""Commands on a run: ``simulate``, ``plot``, ``rattle``."""
+"""Commands on a run: ``simulate``, ``plot``, ``rattle`` (and, from .analysis, ``orders``,
+``export``)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,6 +13,8 @@ from .base import f_min_option as _f_min
 from .base import parse_window
 from .base import v_min_option as _v_min
 from .base import read_model as _model
+from .analysis import drive_joint, export, model_option, orders, run_model
+
 
 @click.command()
 @click.argument("model", type=click.Path(dir_okay=False))
@@ -63,14 +66,23 @@ def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, ato
 @click.option("-o", "--out-dir", type=click.Path(file_okay=False), default=None,
               help="Folder for the PNG files [default: beside RESULT].")
 @click.option("--window", default=None, help="Time window T0:T1 (s).")
-def plot(result, out_dir, window) -> None:
-    """PNG plots of speeds, bearing displacements and mesh forces of a RESULT file."""
+@click.option("--x", "x_axis", type=click.Choice(["time", "crank-angle"]), default="time",
+              show_default=True, help="Abscissa: time (s), or the drive joint's angle in its "
+              "engine cycle (0..720 deg, cycles overlaid; reads the model).")
+@model_option
+@_allow
+def plot(result, out_dir, window, x_axis, model_path, allow_outside) -> None:
+    """PNG plots of speeds (rpm), bearing displacements and mesh forces (coloured by flank,
+    impacts as counted by rattle) of a RESULT file."""
     from ..plots import plot_run
     from ..results import load_run
     run = load_run(result)
     win = parse_window(window)
+    drive = None
+    if x_axis == "crank-angle":
+        drive = drive_joint(run_model(run, result, model_path, allow_outside), "--x crank-angle")
     out = Path(out_dir) if out_dir else Path(result).parent
-    for path in plot_run(run, out, win, stem=Path(result).stem):
+    for path in plot_run(run, out, win, stem=Path(result).stem, x=x_axis, drive_joint=drive):
         click.echo(f"wrote {path}")
 
 
@@ -93,4 +105,4 @@ def rattle(result, arct, v_min, f_min, window, list_impacts) -> None:
                              list_impacts=list_impacts))
 
 
-COMMANDS = (simulate, plot, rattle)
+COMMANDS = (simulate, plot, rattle, orders, export)
