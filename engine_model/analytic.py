@@ -335,7 +335,7 @@ def mode_figure(result: Modes, count: int | None = MODE_PANELS):
     names = list(result.joint_names)
     fig, axes = plt.subplots(len(idx), 1, figsize=(max(8, 0.18 * len(names) + 2),
                                                    1.6 * max(len(idx), 1) + 1.2),
-                             squeeze=False, sharex=True)
+                             squeeze=False, sharex=True, layout="constrained")
     for rank, (ax, i) in enumerate(zip(axes[:, 0], idx), start=1):
         share = result.shape_energy(i)
         ax.bar(range(len(names)), [share[n] for n in names], color="tab:blue")

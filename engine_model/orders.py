@@ -126,13 +126,19 @@ def _angle_domain(run, kind, name, reference, window):
     theta, omega = run.q(reference), run.v(reference)
     if run.joint_units[run.joint_names.index(reference)] != "rad":
         raise OrderError(f"reference joint '{reference}' is not a rotation")
-    sel = np.ones(len(t), bool)
-    if window is not None:
-        sel = (t >= window[0]) & (t <= window[1])
-    idx = np.flatnonzero(sel)
-    idx = idx[_unique_times(t[idx])]
-    t, y, theta, omega = t[idx], y[idx], theta[idx], omega[idx]
-    dy = None if dy is None else dy[idx]
+    idx = _unique_times(t)
+    series = [a[idx] for a in (t, y, theta, omega)] + ([] if dy is None else [dy[idx]])
+    if window is not None:       # the window's own ends, interpolated between the samples
+        t_all = series[0]
+        t0, t1 = max(window[0], t_all[0]), min(window[1], t_all[-1])
+        if not t1 > t0:
+            raise OrderError(f"window {window[0]:.6g} .. {window[1]:.6g} s is not inside the "
+                             f"run ({t_all[0]:.6g} .. {t_all[-1]:.6g} s)")
+        inner = np.flatnonzero((t_all > t0) & (t_all < t1))
+        series = [np.concatenate([[np.interp(t0, t_all, a)], a[inner],
+                                  [np.interp(t1, t_all, a)]]) for a in series]
+    t, y, theta, omega = series[:4]
+    dy = series[4] if dy is not None else None
     sense = 1.0 if theta[-1] >= theta[0] else -1.0
     theta = sense * theta
     if np.any(np.diff(theta) <= 0):
@@ -143,11 +149,15 @@ def _angle_domain(run, kind, name, reference, window):
 
 def order_spectrum(run, kind: str, name: str, reference: str, *,
                    window: tuple[float, float] | None = None,
-                   per_rev: int = DEFAULT_PER_REV) -> OrderSpectrum:
+                   per_rev: int = DEFAULT_PER_REV, multiple: int = 1) -> OrderSpectrum:
     """The order spectrum of a signal over the whole revolutions of ``reference`` in the
-    window (the last whole revolutions, counted back from the window's end)."""
+    window (the last whole revolutions, counted back from the window's end), a multiple of
+    ``multiple`` of them when the window holds that many (2: whole engine cycles, so that
+    the half orders of a four-stroke engine fall on bins)."""
     t, theta, y, dydtheta, unit, omega = _angle_domain(run, kind, name, reference, window)
     revs = int(math.floor((theta[-1] - theta[0]) / (2 * np.pi) + 1e-9))
+    if revs >= multiple > 1:
+        revs -= revs % multiple
     if revs < 1:
         raise OrderError(f"the window holds {(theta[-1] - theta[0]) / (2 * np.pi):.3g} "
                          f"revolutions of '{reference}'; an order spectrum needs at least 1")

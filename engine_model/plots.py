@@ -29,12 +29,16 @@ def pyplot():
 def line_colours() -> list:
     """60 distinct colours (tab20, tab20b, tab20c): one per marked order."""
     import matplotlib
-    return [c for name in ("tab20", "tab20b", "tab20c") for c in matplotlib.colormaps[name].colors]
+    strong_first = [c for name in ("tab20", "tab20b", "tab20c")
+                    for c in matplotlib.colormaps[name].colors[0::2]]
+    return strong_first + [c for name in ("tab20", "tab20b", "tab20c")
+                           for c in matplotlib.colormaps[name].colors[1::2]]
 
 
 def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
     """Lay out ``fig``, write it to ``path`` (PNG, whole or not at all) and close it."""
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, dpi=dpi, format="png", bbox_inches="tight")
     pyplot().close(fig)
@@ -100,7 +104,7 @@ def plot_run(run: Run, out_dir: str | Path, window: tuple[float, float] | None =
         if not idx:
             continue
         fig, axes = plt.subplots(len(idx), 1, figsize=(9, 2.2 * len(idx) + 0.6), sharex=True,
-                                 squeeze=False)
+                                 squeeze=False, layout="constrained")
         for ax, i in zip(axes[:, 0], idx):
             y = run.velocities[sel, i] * RPM if name == "speeds" else run.positions[sel, i] * 1e6
             draw(ax, t[sel], y, lw=0.8)

@@ -50,3 +50,47 @@ def test_mat_file_round_trips(run, tmp_path):
     np.testing.assert_array_equal(m["meshes"].force, run.forces.reshape(m["meshes"].force.shape))
     np.testing.assert_array_equal(m["events"].t, run.event_t)
     assert m["message"] == run.message
+
+
+def test_export_command_round_trips_a_result_file(run, tmp_path):
+    """``engine-model export RUN.h5 --csv DIR --mat FILE``: the tables read back to the saved
+    run's own doubles (repr precision in CSV, IEEE doubles in MAT)."""
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    run.save(tmp_path / "run.h5")
+    saved = em.load_run(tmp_path / "run.h5")
+    r = CliRunner().invoke(main, ["export", str(tmp_path / "run.h5"), "--csv",
+                                  str(tmp_path / "csv"), "--mat", str(tmp_path / "run.mat")])
+    assert r.exit_code == 0, r.output
+    assert r.output.count("wrote ") == 6
+    header, data = read(tmp_path / "csv" / "joints.csv")
+    for i, name in enumerate(saved.joint_names):
+        unit = saved.joint_units[i]
+        np.testing.assert_array_equal(data[:, header.index(f"{name}.q_{unit}")],
+                                      saved.positions[:, i])
+        np.testing.assert_array_equal(data[:, header.index(f"{name}.a_{unit}/s2")],
+                                      saved.accelerations[:, i])
+    header, data = read(tmp_path / "csv" / "meshes.csv")
+    np.testing.assert_array_equal(data[:, header.index("mesh.state")], saved.mesh_state("mesh"))
+    np.testing.assert_array_equal(data[:, header.index("mesh.deflection_m")],
+                                  saved.mesh_deflection("mesh"))
+    header, data = read(tmp_path / "csv" / "energy.csv")
+    np.testing.assert_array_equal(data[:, header.index("dissipated_J")], saved.dissipated)
+    m = loadmat(tmp_path / "run.mat", squeeze_me=True, struct_as_record=False)
+    np.testing.assert_array_equal(m["joints"].q, saved.positions)
+    np.testing.assert_array_equal(m["loads"].torque, saved.load_torques)
+    np.testing.assert_array_equal(m["events"].entry_velocity, saved.event_velocity)
+
+
+def test_export_command_needs_a_target_and_a_result(run, tmp_path):
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    run.save(tmp_path / "run.h5")
+    r = CliRunner().invoke(main, ["export", str(tmp_path / "run.h5")])
+    assert r.exit_code == 2
+    assert r.output == "engine-model: error: export: give --csv DIR and/or --mat FILE.mat\n"
+    r = CliRunner().invoke(main, ["export", str(tmp_path / "none.h5"), "--mat",
+                                  str(tmp_path / "x.mat")])
+    assert r.exit_code == 2
+    assert r.output == f"engine-model: error: {tmp_path / 'none.h5'}: no such file\n"
+    assert not (tmp_path / "x.mat").exists()

@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,3 +157,97 @@ def test_a_single_order_load_reads_the_linear_frequency_response(tree):
     fm = order_spectrum(run, "mesh_force", "mesh", "g2_rot", window=window)
     assert fm.amplitude_at(order) == pytest.approx(force, rel=0.01)
     assert fm.amplitude_at(0) == pytest.approx(26.72 / 0.10362, rel=0.01)
+
+
+# --- the command line ---------------------------------------------------------------------
+def cli(*args):
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_orders_command_over_the_drive_marks_the_mesh_and_load_orders(tree, tmp_path):
+    """Default reference: the drive g1 (30 teeth). The load's order 3 on g2, which turns at
+    62.832/125.664 = 1/2 of g1, is order 1.5 of g1; the mesh passes 30 teeth per g1 turn. The
+    speed of g2 at order 1.5 reads the linear frequency response (as above) to 1 %, and the
+    command's numbers are the API's."""
+    import json
+    model = em.load_model(driven_pair(tree, 3.0, 5.0))
+    run = em.simulate(model, 0.6, rtol=1e-8)
+    run.save(tmp_path / "run.h5")
+    r = cli("orders", tmp_path / "run.h5", "--signal", "speed:g2_rot", "--window", "0.2:0.6",
+            "--json", tmp_path / "o.json", "--plot", tmp_path / "o.png")
+    assert r.exit_code == 0, r.output
+    data = json.loads((tmp_path / "o.json").read_text())
+    assert data["reference"] == "g1_rot" and data["kind"] == "spectrum"
+    assert data["unit"] == "rad/s"
+    ratio = 62.832 / 125.664
+    assert [(m["kind"], m["order"]) for m in data["marked"]] == [
+        ("load", pytest.approx(3.0 * ratio, rel=1e-12)), ("mesh", pytest.approx(30.0, rel=1e-12))]
+    again = order_spectrum(em.load_run(tmp_path / "run.h5"), "speed", "g2_rot", "g1_rot",
+                           window=(0.2, 0.6), multiple=2)
+    assert data["revolutions"] == again.revolutions and again.revolutions % 2 == 0
+    np.testing.assert_array_equal(data["orders"], again.orders)
+    np.testing.assert_array_equal(data["amplitude"], again.amplitude)
+    sys_ = build_system(model)
+    M, K, C = linear_matrices(sys_)
+    keep = sys_.free_dof
+    M, K, C = (X[np.ix_(keep, keep)] for X in (M, K, C))
+    names = [sys_.joint_names[i] for i in keep]
+    f = np.zeros(len(keep))
+    f[names.index("g2_rot")] = 5.0
+    w = 3.0 * 62.832
+    x = np.linalg.solve(K - w ** 2 * M + 1j * w * C, f)
+    assert again.amplitude_at(1.5) == pytest.approx(abs(1j * w * x[names.index("g2_rot")]),
+                                                    rel=0.01)
+    assert (tmp_path / "o.png").stat().st_size > 10_000
+
+
+def test_orders_command_draws_an_order_map_for_a_run_up(tree, tmp_path):
+    """No drive: a constant torque of -2 N m on g1 (turning negatively) speeds the pair up
+    from 125.7 rad/s by about 2 / (I1 + I2 (r1/r2)^2) = 312 rad/s^2, far more than 5 % over
+    the run: the command draws the order x speed map, the API's own numbers."""
+    import json
+    path = driven_pair(tree)
+    text = path.read_text().replace('<em:drive joint="g1_rot" speed="-125.664"/>',
+                                    '<em:load name="T1" joint="g1_rot" torque="-2"/>')
+    path.write_text(text)
+    run = em.simulate(em.load_model(path), 0.6)
+    run.save(tmp_path / "up.h5")
+    r = cli("orders", tmp_path / "up.h5", "--signal", "mesh_force:mesh")
+    assert r.exit_code == 2
+    assert r.output.strip() == (f"engine-model: error: {path}: the default --reference needs a "
+                                f"model with an <em:drive>")
+    r = cli("orders", tmp_path / "up.h5", "--signal", "mesh_force:mesh", "--reference",
+            "g1_rot", "--json", tmp_path / "m.json", "--plot", tmp_path / "m.png")
+    assert r.exit_code == 0, r.output
+    data = json.loads((tmp_path / "m.json").read_text())
+    assert data["kind"] == "map" and data["db_reference"] == "1 N"
+    m = order_map(em.load_run(tmp_path / "up.h5"), "mesh_force", "mesh", "g1_rot",
+                  block_revolutions=8)
+    np.testing.assert_array_equal(data["speed_rpm"], m.speed_rpm)
+    np.testing.assert_array_equal(data["amplitude"], m.amplitude)
+    assert np.all(np.diff(m.speed_rpm) > 0) and m.speed_rpm[-1] > 1.5 * m.speed_rpm[0]
+    assert (tmp_path / "m.png").stat().st_size > 10_000
+
+
+def test_orders_command_errors_are_one_line(tree, tmp_path):
+    run = em.simulate(em.load_model(driven_pair(tree)), 0.1)
+    run.save(tmp_path / "run.h5")
+    r = cli("orders", tmp_path / "run.h5", "--signal", "force:mesh")
+    assert r.exit_code == 2 and r.output == ("engine-model: error: --signal must be KIND:NAME "
+                                             "with KIND one of mesh_force, dte, speed, got "
+                                             "'force:mesh'\n")
+    r = cli("orders", tmp_path / "run.h5", "--signal", "dte:nomesh")
+    assert r.exit_code == 2 and r.output == ("engine-model: error: no mesh named 'nomesh'; "
+                                             "valid meshes: mesh\n")
+    r = cli("orders", tmp_path / "run.h5", "--signal", "dte:mesh", "--window", "0.5:0.7")
+    assert r.exit_code == 2 and r.output == ("engine-model: error: window 0.5 .. 0.7 s is not "
+                                             "inside the run (0 .. 0.1 s)\n")
+    moved = tmp_path / "moved.h5"
+    (tmp_path / "run.h5").rename(moved)
+    Path(run.meta["model_path"]).unlink()
+    r = cli("orders", moved, "--signal", "dte:mesh")
+    assert r.exit_code == 2 and r.output == (f"engine-model: error: {moved}: the run's model "
+                                             f"'{run.meta['model_path']}' is not found; give "
+                                             f"--model PATH\n")

@@ -114,7 +114,9 @@ def orders(result, signal, reference, window, block_revolutions, json_path, plot
                 "block_revolutions": block_revolutions}
         peak = result_.amplitude.max(axis=0)
     else:
-        result_ = order_spectrum(run, kind, name, reference, window=win)
+        engine = train is not None and train.drives and train.drives[0].joint == reference
+        result_ = order_spectrum(run, kind, name, reference, window=win,
+                                 multiple=2 if engine else 1)    # whole engine cycles
         o, a = result_.peak()
         click.echo(f"{result_.signal} over {reference}: order spectrum of "
                    f"{result_.revolutions} rev at {result_.speed_rpm:.1f} rpm; peak "
