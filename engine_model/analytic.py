@@ -284,33 +284,32 @@ def order_lines(items: list[Excitation], rtol: float = 1e-9) -> list[tuple[float
     return out
 
 
-LINE_STYLES = {"mesh": "-", "load": "--", "drive": "-."}
-
-
 def campbell_figure(model: GearTrain, speeds_rpm: np.ndarray, flank: Flank = "drive"):
     """The Campbell diagram's figure: one line f = order x speed / 60 per distinct order
     (meshes solid, loads dashed, drive dash-dotted, each its own colour and label) and the
     natural frequencies as horizontal dotted lines."""
-    from .plots import line_colours, pyplot
+    from .plots import LINE_STYLES, line_colours, pyplot
     plt = pyplot()
     result = modes(model, flank)
     lines = order_lines(excitations(model))
     speeds = np.asarray(speeds_rpm, float)
-    fig, ax = plt.subplots(figsize=(9, 6))
+    fig, ax = plt.subplots(figsize=(12, 6.5))
     colours = line_colours()
     freqs = [result.frequencies_hz[i] for i in result.oscillating]
-    top = max([order * speeds.max() / 60.0 for order, *_ in lines] + freqs + [1.0])
+    lines_top = max([order * speeds.max() / 60.0 for order, *_ in lines], default=0.0)
+    top = 1.15 * lines_top if lines_top > 0 else 1.05 * max(freqs + [1.0])
     for n, (order, kind, label) in enumerate(lines):
         ax.plot(speeds, order * speeds / 60.0, LINE_STYLES[kind], color=colours[n % len(colours)],
                 lw=1.6 if kind == "drive" else 1.1, label=f"order {order:.4g}: {label}")
     for f in freqs:
         ax.axhline(f, color="0.4", lw=0.6, ls=":")
-    ax.set_ylim(0, top * 1.02)
+    above = sum(f > top for f in freqs)
+    ax.set_ylim(0, top)
     ax.set_xlim(speeds.min(), speeds.max())
     ax.set_xlabel("drive speed (rpm)")
     ax.set_ylabel("frequency (Hz)")
-    ax.set_title(f"{model.name}: Campbell diagram ({len(freqs)} natural frequencies dotted, "
-                 f"{flank} flank)", fontsize=10)
+    ax.set_title(f"{model.name}: Campbell diagram, {flank} flank; natural frequencies dotted "
+                 f"({len(freqs) - above} shown, {above} above {top:.4g} Hz)", fontsize=10)
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(alpha=0.3)
     return fig

@@ -14,6 +14,7 @@ from .run import Run
 X_AXES = ("time", "crank-angle")
 CYCLE_DEG = 720.0                   # a four-stroke engine cycle: two crank revolutions
 RPM = 60.0 / (2.0 * np.pi)          # rad/s -> rpm
+LINE_STYLES = {"mesh": "-", "load": "--", "drive": "-."}    # of marked excitation orders
 FLANK_COLOURS = {1: ("drive flank", "tab:red"), -1: ("back flank", "tab:blue"),
                  0: ("apart", "0.6")}
 
@@ -145,7 +146,6 @@ def plot_orders(result, path: str | Path, marks: list[tuple[float, str, str]],
     """PNG of an OrderSpectrum (amplitude over order, log scale) or an OrderMap (order x
     speed, colour in dB re ``db_text``), with ``marks`` (order, kind, label) as vertical
     lines (meshes solid, loads dashed, drive dash-dotted)."""
-    from .analytic import LINE_STYLES
     plt = pyplot()
     top = min(float(result.orders[-1]), 1.3 * max((m[0] for m in marks), default=np.inf))
     fig, ax = plt.subplots(figsize=(10, 5.5))
