@@ -134,11 +134,9 @@ def driven_pair(tree, order=3.0, amplitude=5.0):
     return tree.write("pair.urdf", "\n".join(parts))
 
 
-def test_a_single_order_load_reads_the_linear_frequency_response(tree):
-    order, amplitude = 3.0, 5.0
-    model = em.load_model(driven_pair(tree, order, amplitude))
-    run = em.simulate(model, 0.6, rtol=1e-8)
-    assert run.status == 0, run.message
+def linear_response(model, order, amplitude):
+    """Amplitudes of g2's speed (rad/s) and of the mesh force (N) in the steady linear
+    response (K - w^2 M + i w C) x = f to the load's order on g2 (at its 62.832 rad/s)."""
     sys_ = build_system(model)
     M, K, C = linear_matrices(sys_)
     keep = sys_.free_dof
@@ -148,9 +146,17 @@ def test_a_single_order_load_reads_the_linear_frequency_response(tree):
     f[names.index("g2_rot")] = amplitude
     w = order * 62.832
     x = np.linalg.solve(K - w ** 2 * M + 1j * w * C, f)
-    speed = abs(1j * w * x[names.index("g2_rot")])
     G = sys_.mesh_jacobian[0][keep]
-    force = abs((sys_.mesh_stiffness[0] + 1j * w * sys_.mesh_damping[0]) * (G @ x))
+    return (abs(1j * w * x[names.index("g2_rot")]),
+            abs((sys_.mesh_stiffness[0] + 1j * w * sys_.mesh_damping[0]) * (G @ x)))
+
+
+def test_a_single_order_load_reads_the_linear_frequency_response(tree):
+    order, amplitude = 3.0, 5.0
+    model = em.load_model(driven_pair(tree, order, amplitude))
+    run = em.simulate(model, 0.6, rtol=1e-8)
+    assert run.status == 0, run.message
+    speed, force = linear_response(model, order, amplitude)
     window = (0.2, 0.6)
     s = order_spectrum(run, "speed", "g2_rot", "g2_rot", window=window)
     assert s.amplitude_at(order) == pytest.approx(speed, rel=0.01)
@@ -189,17 +195,8 @@ def test_orders_command_over_the_drive_marks_the_mesh_and_load_orders(tree, tmp_
     assert data["revolutions"] == again.revolutions and again.revolutions % 2 == 0
     np.testing.assert_array_equal(data["orders"], again.orders)
     np.testing.assert_array_equal(data["amplitude"], again.amplitude)
-    sys_ = build_system(model)
-    M, K, C = linear_matrices(sys_)
-    keep = sys_.free_dof
-    M, K, C = (X[np.ix_(keep, keep)] for X in (M, K, C))
-    names = [sys_.joint_names[i] for i in keep]
-    f = np.zeros(len(keep))
-    f[names.index("g2_rot")] = 5.0
-    w = 3.0 * 62.832
-    x = np.linalg.solve(K - w ** 2 * M + 1j * w * C, f)
-    assert again.amplitude_at(1.5) == pytest.approx(abs(1j * w * x[names.index("g2_rot")]),
-                                                    rel=0.01)
+    speed, _ = linear_response(model, 3.0, 5.0)
+    assert again.amplitude_at(1.5) == pytest.approx(speed, rel=0.01)
     assert (tmp_path / "o.png").stat().st_size > 10_000
 
 
