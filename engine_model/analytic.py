@@ -332,6 +332,11 @@ def mode_figure(result: Modes, count: int | None = MODE_PANELS):
     total = len(result.oscillating)
     idx = result.oscillating if count is None else result.oscillating[:count]
     names = list(result.joint_names)
+    if not len(idx):
+        fig, ax = plt.subplots(figsize=(8, 2), layout="constrained")
+        ax.text(0.5, 0.5, "no elastic modes (the train moves only rigidly)", ha="center")
+        ax.set_axis_off()
+        return fig
     fig, axes = plt.subplots(len(idx), 1, figsize=(max(8, 0.18 * len(names) + 2),
                                                    1.6 * max(len(idx), 1) + 1.2),
                              squeeze=False, sharex=True, layout="constrained")
