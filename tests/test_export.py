@@ -10,6 +10,7 @@ from scipy.io import loadmat
 
 import engine_model as em
 from engine_model.export import export_csv, export_mat
+from engine_model.results import save_run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -57,7 +58,7 @@ def test_export_command_round_trips_a_result_file(run, tmp_path):
     run's own doubles (repr precision in CSV, IEEE doubles in MAT)."""
     from click.testing import CliRunner
     from engine_model.cli import main
-    run.save(tmp_path / "run.h5")
+    save_run(run, tmp_path / "run.h5")
     saved = em.load_run(tmp_path / "run.h5")
     r = CliRunner().invoke(main, ["export", str(tmp_path / "run.h5"), "--csv",
                                   str(tmp_path / "csv"), "--mat", str(tmp_path / "run.mat")])
@@ -85,7 +86,7 @@ def test_export_command_round_trips_a_result_file(run, tmp_path):
 def test_export_command_needs_a_target_and_a_result(run, tmp_path):
     from click.testing import CliRunner
     from engine_model.cli import main
-    run.save(tmp_path / "run.h5")
+    save_run(run, tmp_path / "run.h5")
     r = CliRunner().invoke(main, ["export", str(tmp_path / "run.h5")])
     assert r.exit_code == 2
     assert r.output == "engine-model: error: export: give --csv DIR and/or --mat FILE.mat\n"

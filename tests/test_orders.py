@@ -24,6 +24,7 @@ import pytest
 import engine_model as em
 from engine_model.analytic import linear_matrices
 from engine_model.orders import OrderError, order_map, order_spectrum
+from engine_model.results import save_run
 from engine_model.system import build_system
 
 
@@ -180,7 +181,7 @@ def test_orders_command_over_the_drive_marks_the_mesh_and_load_orders(tree, tmp_
     import json
     model = em.load_model(driven_pair(tree, 3.0, 5.0))
     run = em.simulate(model, 0.6, rtol=1e-8)
-    run.save(tmp_path / "run.h5")
+    save_run(run, tmp_path / "run.h5")
     r = cli("orders", tmp_path / "run.h5", "--signal", "speed:g2_rot", "--window", "0.2:0.6",
             "--json", tmp_path / "o.json", "--plot", tmp_path / "o.png")
     assert r.exit_code == 0, r.output
@@ -210,7 +211,7 @@ def test_orders_command_draws_an_order_map_for_a_run_up(tree, tmp_path):
                                     '<em:load name="T1" joint="g1_rot" torque="-2"/>')
     path.write_text(text)
     run = em.simulate(em.load_model(path), 0.6)
-    run.save(tmp_path / "up.h5")
+    save_run(run, tmp_path / "up.h5")
     r = cli("orders", tmp_path / "up.h5", "--signal", "mesh_force:mesh")
     assert r.exit_code == 2
     assert r.output.strip() == (f"engine-model: error: {path}: the default --reference needs a "
@@ -230,7 +231,7 @@ def test_orders_command_draws_an_order_map_for_a_run_up(tree, tmp_path):
 
 def test_orders_command_errors_are_one_line(tree, tmp_path):
     run = em.simulate(em.load_model(driven_pair(tree)), 0.1)
-    run.save(tmp_path / "run.h5")
+    save_run(run, tmp_path / "run.h5")
     r = cli("orders", tmp_path / "run.h5", "--signal", "force:mesh")
     assert r.exit_code == 2 and r.output == ("engine-model: error: --signal must be KIND:NAME "
                                              "with KIND one of mesh_force, dte, speed, got "

@@ -26,6 +26,7 @@ from engine_model.analytic import campbell_figure, mode_figure, mode_plot
 from engine_model.cli import main
 from engine_model.plots import plot_run
 from engine_model.rattle import impacts, rattle_report
+from engine_model.results import save_run
 
 ROOT = Path(__file__).resolve().parents[1]
 I6 = ROOT / "urdf" / "timing_train_i6.urdf"
@@ -204,7 +205,7 @@ def test_speeds_in_rpm_against_crank_angle(tmp_path, monkeypatch, tree):
 def test_plot_cli_reads_the_drive_from_the_model_and_refuses_a_model_without(
         rattling_run, tmp_path):
     out = tmp_path / "run.h5"
-    rattling_run.save(out)
+    save_run(rattling_run, out)
     r = CliRunner().invoke(main, ["plot", str(out), "--x", "crank-angle"])
     assert r.exit_code == 2
     assert r.output.strip().splitlines()[-1] == (
