@@ -22,6 +22,13 @@ from .gears import GearPair, involute
 
 MM_RATIO_BAND = (500.0, 2000.0)     # a / a_0 that says "millimetres" (nominally 1000)
 MAX_BACKLASH_CHANGE = 0.5           # of the nominal backlash
+# A deviation this small is the rounding of the positions, not a misfit: a coordinate
+# written with 9 significant digits (tools that print %.9g) is off by <= 5e-10 of its value,
+# four coordinates of a train up to 1 m across put a centre distance <= 2e-9 m off; 1e-8 m
+# leaves a factor 5. The backlash change it would give, 2 sin(alpha_w) 1e-8 < 1e-8 m, is
+# below 1e-4 of any timing gear's backlash (tens of um), so such a mesh keeps its nominal
+# backlash bit for bit.
+ROUNDING_DISTANCE = 1e-8            # m
 
 
 @dataclass(frozen=True)
@@ -74,6 +81,8 @@ def mesh_fit(pair: GearPair, distance: float, backlash: float) -> MeshFit:
     alpha_w = math.acos(rb / distance)
     alpha_0 = nominal.operating_pressure_angle
     operating = backlash + 2.0 * rb * (involute(alpha_w) - involute(alpha_0))
+    if abs(distance - implied) <= ROUNDING_DISTANCE:
+        operating = backlash
     placed = GearPair(pair.z1, pair.z2, pair.module, pair.pressure_angle_deg, pair.face_width,
                       pair.x1, pair.x2, pair.helix_angle_deg, center_distance=distance,
                       tip_diameter1=pair.tip_diameter1, tip_diameter2=pair.tip_diameter2)

@@ -13,6 +13,7 @@ from typing import Callable
 import numpy as np
 import scipy.linalg
 
+from .gear_fit import GearDisc, MeshFit, mesh_fit, tip_overlaps
 from .gears import GearPair
 from .kinematics import Kinematics, rotation_joint
 from .model import GearTrain, Mesh, damping_from_ratio
@@ -118,22 +119,100 @@ def contact_ratio_variation(contact_ratio: float, teeth: int) -> PeriodicTable:
                                       ("angle_deg", "stiffness_factor"))
 
 
+def _pair(ga, gb, mesh: Mesh, fail, centre: float | None = None) -> GearPair:
+    if abs(ga.helix_angle_deg) != abs(gb.helix_angle_deg) or \
+            ga.module != gb.module or ga.pressure_angle_deg != gb.pressure_angle_deg:
+        raise fail(f"mesh '{mesh.name}': gears '{ga.link}' and '{gb.link}' need the "
+                   f"same module, pressure angle and helix angle", mesh.line)
+    try:
+        return GearPair(ga.teeth, gb.teeth, ga.module, ga.pressure_angle_deg,
+                        min(ga.face_width, gb.face_width), ga.profile_shift,
+                        gb.profile_shift, abs(ga.helix_angle_deg), centre)
+    except ValueError as exc:
+        raise fail(f"mesh '{mesh.name}': {exc}", mesh.line) from None
+
+
+def check_layout(train: GearTrain, kin: Kinematics, q0: np.ndarray, fail: Fail
+                 ) -> dict[str, MeshFit]:
+    """The fit of every mesh whose gears have gear data (engine_model/gear_fit.py: centre
+    distance from the frames at q0 against the one the gear data imply); a layout that
+    cannot work raises, naming the mesh and both gears: base circles that overlap (for
+    gears with only a base radius, the one check), a contact ratio below 1, positions in
+    mm, a backlash that changes by more than half or goes negative, and tip circles of
+    gears in one plane that do not mesh but overlap (the link frame's origin taken as the
+    middle of the face width)."""
+    gears = {g.link: g for g in train.gears}
+    fits = {}
+    for mesh in train.meshes:
+        a = _gear_end(train, kin, q0, mesh, mesh.gear_a, fail)
+        b = _gear_end(train, kin, q0, mesh, mesh.gear_b, fail)
+        _, centre = _centre_line(a, b)
+        ga, gb = gears[mesh.gear_a], gears[mesh.gear_b]
+        what = f"mesh '{mesh.name}' (gears '{ga.link}' and '{gb.link}')"
+        if not (ga.has_geometry and gb.has_geometry):
+            rb = a.base_radius + b.base_radius
+            if centre < rb * (1.0 - 1e-9):     # touching base circles: the thesis' lines
+                raise fail(f"{what}: the frames put the centres {centre * 1e3:.6g} mm apart, "
+                           f"inside the sum of the base radii ({rb * 1e3:.6g} mm): the teeth "
+                           f"cannot mesh", mesh.line)
+            continue
+        fit = mesh_fit(_pair(ga, gb, mesh, fail), centre, mesh.backlash)
+        if (problem := fit.problem()) is not None:
+            raise fail(f"{what}: {problem}", mesh.line)
+        fits[mesh.name] = fit
+    discs = []
+    for g in train.gears:
+        if not g.has_geometry:
+            continue
+        joint = rotation_joint(train, g.link)
+        if joint is None:
+            continue
+        placement = kin.placements(q0, [g.link])[0]
+        axis = placement[:3, :3] @ kin.joint_axis_in_link(q0, g.link, joint)
+        tip = GearPair(g.teeth, g.teeth, g.module, g.pressure_angle_deg, g.face_width,
+                       g.profile_shift, g.profile_shift, abs(g.helix_angle_deg)).tip_radius1
+        discs.append((axis / np.linalg.norm(axis), placement[:3, 3], g, tip))
+    meshing = {frozenset((m.gear_a, m.gear_b)) for m in train.meshes}
+    while discs:                    # gears on parallel axes, in that axis' frame
+        axis = discs[0][0]
+        group = [d for d in discs if abs(d[0] @ axis) > 1.0 - 1e-9]
+        discs = [d for d in discs if abs(d[0] @ axis) <= 1.0 - 1e-9]
+        u = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        v = np.cross(axis, u)
+        found = tip_overlaps([GearDisc(g.link, (float(p @ u), float(p @ v)),
+                                       float(p @ axis) - g.face_width / 2,
+                                       float(p @ axis) + g.face_width / 2, tip)
+                              for _, p, g, tip in group], meshing)
+        if found:
+            first, second, overlap = found[0]
+            raise fail(f"gears '{first}' and '{second}' are in one plane and do not mesh, "
+                       f"but their tip circles overlap by {overlap * 1e3:.6g} mm",
+                       gears[second].line)
+    return fits
+
+
 def resolve_meshes(train: GearTrain, fail: Fail) -> GearTrain:
-    """Fill in what the file leaves to be derived: lines of action (`auto`), ISO 6336
-    stiffness, damping from a damping ratio, the contact-ratio stiffness variation."""
-    pending = [m for m in train.meshes if m.line_of_action is None or m.damping_ratio is not None
-               or m.stiffness_source == "iso6336" or m.variation_source == "contact_ratio"]
-    if not pending:
+    """Check the layout (``check_layout``: a mesh with gear data then runs with its
+    operating backlash, the file's value kept as ``backlash_nominal``) and fill in what
+    the file leaves to be derived: lines of action (`auto`), ISO 6336 stiffness, damping
+    from a damping ratio, the contact-ratio stiffness variation."""
+    if not train.meshes:
         return train
     kin = _kinematics(train, fail)
     nv = len(kin.names)
     q0 = np.zeros(nv)
     for name, value in train.initial_position:
         q0[kin.names.index(name)] = value
+    fits = check_layout(train, kin, q0, fail)
     gears = {g.link: g for g in train.gears}
     meshes = []
     for mesh in train.meshes:
-        if mesh not in pending:
+        if mesh.name in fits:
+            fit = fits[mesh.name]
+            mesh = dataclasses.replace(mesh, backlash=fit.backlash_operating, fit=fit)
+        if not (mesh.line_of_action is None or mesh.damping_ratio is not None
+                or mesh.stiffness_source == "iso6336" or mesh.variation_source == "contact_ratio"):
             meshes.append(mesh)
             continue
         a = _gear_end(train, kin, q0, mesh, mesh.gear_a, fail)
@@ -143,16 +222,7 @@ def resolve_meshes(train: GearTrain, fail: Fail) -> GearTrain:
         ga, gb = gears[mesh.gear_a], gears[mesh.gear_b]
         pair = None
         if ga.has_geometry and gb.has_geometry:
-            if abs(ga.helix_angle_deg) != abs(gb.helix_angle_deg) or \
-                    ga.module != gb.module or ga.pressure_angle_deg != gb.pressure_angle_deg:
-                raise fail(f"mesh '{mesh.name}': gears '{ga.link}' and '{gb.link}' need the "
-                           f"same module, pressure angle and helix angle", mesh.line)
-            try:
-                pair = GearPair(ga.teeth, gb.teeth, ga.module, ga.pressure_angle_deg,
-                                min(ga.face_width, gb.face_width), ga.profile_shift,
-                                gb.profile_shift, abs(ga.helix_angle_deg), centre)
-            except ValueError as exc:
-                raise fail(f"mesh '{mesh.name}': {exc}", mesh.line) from None
+            pair = _pair(ga, gb, mesh, fail, centre)
             notes.append(f"centre distance {centre:.6g} m, operating pressure angle "
                          f"{pair.operating_pressure_angle_deg:.4f} deg, contact ratio "
                          f"{pair.contact_ratio:.4f}")

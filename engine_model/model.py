@@ -23,6 +23,7 @@ import numpy as np
 from .attributes import (ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_direction,
                          check_law, check_number, one_damping, unknown_attribute)
 from .errors import EngineModelError, ModelError, ModelWarning, NameLookupError
+from .gear_fit import MeshFit
 from .tables import PeriodicTable
 
 JointType = Literal["revolute", "continuous", "prismatic", "fixed"]
@@ -155,7 +156,11 @@ class Bearing:
 @dataclass(frozen=True)
 class Mesh:
     """A tooth mesh: stiffness N/m, damping N s/m, total backlash m (2b), unit line of
-    action in world coordinates at the zero configuration, and the contact law."""
+    action in world coordinates at the zero configuration, and the contact law.
+
+    ``backlash`` is what the run uses: for gears with gear data the operating backlash at
+    the centre distance the frames give (``fit``, engine_model/gear_fit.py), the file's
+    value being ``backlash_nominal``; without gear data the two are the same."""
     name: str
     gear_a: str
     gear_b: str
@@ -172,10 +177,16 @@ class Mesh:
     variation_source: str = "none"          # "contact_ratio" or the table's path
     notes: tuple[str, ...] = ()             # what was derived at load time
     effective_mass: float | None = None     # kg, along the line of action (damping ratio)
+    fit: MeshFit | None = None              # centre distance vs gear data (the reader's)
 
     @property
     def half_backlash(self) -> float:
         return 0.5 * self.backlash
+
+    @property
+    def backlash_nominal(self) -> float:
+        """The file's backlash (m): at the centre distance the gear data imply."""
+        return self.fit.backlash_nominal if self.fit is not None else self.backlash
 
     @property
     def damping_rule(self) -> str:
@@ -447,8 +458,15 @@ class GearTrain:
             values["damping"] = damping_from_ratio(ratio, values.get("stiffness",
                                                                      mesh.stiffness),
                                                    mesh.effective_mass)
+        if "backlash" in values and mesh.fit is not None:
+            fit = dataclasses.replace(mesh.fit, backlash_nominal=values["backlash"],
+                                      backlash_operating=values["backlash"] + (
+                                          mesh.backlash - mesh.fit.backlash_nominal))
+            if (problem := fit.problem()) is not None:
+                raise ModelError(f"{what}: backlash {values['backlash']:g} m: {problem}")
+            values.update(backlash=fit.backlash_operating, fit=fit)
         changed = dataclasses.replace(mesh, **values)
-        note = ", ".join(f"{k} = {getattr(changed, k)!r}" for k in values)
+        note = ", ".join(f"{k} = {getattr(changed, k)!r}" for k in values if k != "fit")
         changed = dataclasses.replace(changed, notes=mesh.notes + (f"with_mesh: {note}",))
         return self.replace(meshes=tuple(changed if m.name == name else m for m in self.meshes))
 
@@ -471,6 +489,11 @@ class GearTrain:
         for m in self.meshes:
             lines.append(f"    {m.name:<16} {m.gear_a} - {m.gear_b}: k = {m.stiffness:.6g} N/m, "
                          f"c = {m.damping:.6g} N s/m, backlash {m.backlash * 1e6:.6g} um ({m.law})")
+            if m.fit is not None:
+                lines.append(f"    {'':<16}   centre distance {m.fit.distance * 1e3:.6f} mm from "
+                             f"the frames, {m.fit.implied * 1e3:.6f} mm from the gear data: "
+                             f"backlash nominal {m.backlash_nominal * 1e6:.6g} um, operating "
+                             f"{m.backlash * 1e6:.6g} um")
             for note in m.notes + (m.damping_rule,):
                 lines.append(f"    {'':<16}   {note}")
         if self.contacts:
