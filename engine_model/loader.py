@@ -15,7 +15,6 @@ import hashlib
 import math
 import os
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +26,11 @@ from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, one_damping
 from .elements import ElementReader, local_name
 from .errors import ModelError
 from .geometry import resolve_meshes, train_geometry, with_nominal_initial
-from .model import (Bearing, BodyTree, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
-                    Link, Load, Mesh, Spring)
+from .model import (DRIVE_COLUMNS, LOAD_COLUMNS, Bearing, BodyTree, Cam, Contact, Drive, Gear,
+                    GearTrain, Harmonic, Joint, Link, Load, Mesh, SpeedTables, Spring,
+                    harmonic_drive_table, rpm_text)
 from .paths import resolve_reference
+from .spec_source import spec_document
 from .tables import PeriodicTable, read_periodic_table
 from .xmlsafe import XmlDocument, parse_xml
 
@@ -44,50 +45,17 @@ IN_LOAD = ("harmonic",)
 MAX_MOVING_JOINTS = 200
 _ZERO = (0.0, 0.0, 0.0)
 SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic")
-LOAD_COLUMNS = ("angle_deg", "torque_Nm")
 CAM_COLUMNS = ("angle_deg", "lift_m")
 VARIATION_COLUMNS = ("angle_deg", "stiffness_factor")
-DRIVE_COLUMNS = ("angle_deg", "speed_rad_s")
 
 
 def load_model(path: str | Path, allow_outside: bool = False,
                speed_rpm: float | None = None) -> GearTrain:
-    """Read a gear-train model file (URDF with engine_model extension elements); with
-    ``speed_rpm`` the drive runs at that speed and ``{rpm}`` tables are read for it."""
+    """Read a gear-train model file (URDF with engine_model extension elements, or a train
+    spec ``.toml``, built in memory as if its URDF stood beside it: docs/train-spec.md);
+    with ``speed_rpm`` the drive runs at that speed and ``{rpm}`` tables are read for it."""
     model = _Reader(Path(path), allow_outside).read()
     return model.with_speed(speed_rpm) if speed_rpm is not None else model
-
-
-def rpm_text(rpm: float) -> str:
-    """How a speed appears in a table file name: whole rpm."""
-    return str(int(round(rpm)))
-
-
-@dataclass(frozen=True)
-class SpeedTables:
-    """Reads a model's ``{rpm}`` tables for another speed; the reader stores one in each
-    description it makes (``GearTrain.speed_tables``), so ``with_speed`` needs no reader."""
-    model_path: str
-    allow_outside: bool
-
-    def __call__(self, template: str, rpm: float, kind: str) -> tuple[str, PeriodicTable, str]:
-        """(the path as the file gives it, the table, its sha256) for ``rpm``."""
-        path = Path(self.model_path)
-        reference = template.replace("{rpm}", rpm_text(rpm))
-        real = resolve_reference(reference, path, None, f"{kind} table", self.allow_outside)
-        if not real.is_file():
-            folder = real.parent
-            head, _, tail = Path(template).name.partition("{rpm}")
-            found = sorted(folder.glob(head + "*" + tail)) if folder.is_dir() else []
-            speeds = sorted(int(m) for f in found
-                            if (m := f.name[len(head):len(f.name) - len(tail)]).isdigit())
-            have = (f" (tables exist for {', '.join(str(x) for x in speeds)} rpm)"
-                    if speeds else "")
-            raise ModelError(f"no {kind} table for {rpm_text(rpm)} rpm: '{reference}' not "
-                             f"found{have}", self.model_path)
-        columns = DRIVE_COLUMNS if kind == "drive" else LOAD_COLUMNS
-        table = read_periodic_table(real, columns, os.path.normpath(path.parent / reference))
-        return reference, table, table.sha256
 
 
 class _Reader(ElementReader):
@@ -122,8 +90,10 @@ class _Reader(ElementReader):
             text = raw.decode("utf-8")
         except UnicodeDecodeError:
             raise ModelError("model file is not UTF-8 text", self.shown) from None
-        self.doc: XmlDocument = parse_xml(text, self.shown)
-        root = self.doc.root
+        spec = self.path.suffix.lower() == ".toml"       # built in memory, its lines kept
+        self.doc: XmlDocument = (spec_document(self.path, self.shown) if spec else
+                                 parse_xml(text, self.shown))
+        text, root = self.doc.text, self.doc.root
         if local_name(root.tag)[1] != "robot" or local_name(root.tag)[0] is not None:
             raise self.fail(f"the root element must be <robot> (URDF), got <{root.tag}>", root)
         self.check_namespaces(root)
@@ -532,11 +502,7 @@ class _Reader(ElementReader):
             joint = self.text(element, "joint", what)
             if joint not in joints:
                 raise self.fail(f"{what}: no joint named '{joint}'", element)
-            harmonics = [c for c in element if local_name(c.tag) == (NAMESPACE, "harmonic")]
-            for child in element:
-                if local_name(child.tag) != (NAMESPACE, "harmonic"):
-                    raise self.fail(f"{what}: unexpected <{local_name(child.tag)[1]}> inside "
-                                    f"<em:load>", child)
+            harmonics = self.harmonics(element, what, "N m")
             given = [k for k in ("torque", "file", "mean") if k in element.attrib]
             if harmonics and "mean" not in given:
                 given.append("mean")
@@ -567,18 +533,7 @@ class _Reader(ElementReader):
                     element, what, LOAD_COLUMNS), phase_deg=phase, scale=scale, line=line,
                     **extra))
             else:
-                terms = []
-                for h in harmonics:
-                    self.check_attributes("harmonic", h, what)
-                    if ("order" in h.attrib) == ("frequency" in h.attrib):
-                        raise self.fail(f"{what}: <em:harmonic> needs one of order= (per "
-                                        f"revolution of the joint) or frequency= (Hz)", h)
-                    key, unit = ("order", "") if "order" in h.attrib else ("frequency", "Hz")
-                    terms.append(Harmonic(
-                        self.number(h, key, what, unit, minimum=0.0, strictly=True),
-                        self.number(h, "amplitude", what, "N m"),
-                        math.radians(self.number(h, "phase", what, "deg", default=0.0)),
-                        in_time=key == "frequency"))
+                terms = harmonics
                 loads.append(Load(name, joint, "harmonic", torque=self.number(
                     element, "mean", what, "N m", default=0.0), harmonics=tuple(terms),
                     phase_deg=phase, scale=scale, line=line, **extra))
@@ -604,7 +559,14 @@ class _Reader(ElementReader):
             else:
                 speed = self.number(element, "speed_rpm", what, "rpm") * 2 * math.pi / 60
             self.rpm = abs(speed) * 60 / (2 * math.pi)
-            table = self.table(element, what, DRIVE_COLUMNS) if "file" in element.attrib else None
+            terms = self.harmonics(element, what, "rad/s", in_time=False)
+            if terms and "file" in element.attrib:
+                raise self.fail(f"{what}: give file= or <em:harmonic> terms, not both", element)
+            try:
+                table = (self.table(element, what, DRIVE_COLUMNS) if "file" in element.attrib
+                         else harmonic_drive_table(terms, f"{what}: harmonics") if terms else None)
+            except ValueError as exc:
+                raise self.fail(f"{what}: {exc}", element) from None
             template = element.attrib.get("file") if "{rpm}" in element.attrib.get("file", "") \
                 else None
             drives.append(Drive(joint, speed, table,
@@ -612,6 +574,28 @@ class _Reader(ElementReader):
                                 self.doc.line(element), template))
         self.rpm = None
         return drives
+
+    def harmonics(self, element, what: str, unit: str, in_time: bool = True) -> list[Harmonic]:
+        """The <em:harmonic> terms inside an <em:load> or <em:drive> (a drive's only per
+        revolution of its joint: ``in_time`` False)."""
+        terms = []
+        for h in element:
+            if local_name(h.tag) != (NAMESPACE, "harmonic"):
+                raise self.fail(f"{what}: unexpected <{local_name(h.tag)[1]}> inside "
+                                f"<em:{local_name(element.tag)[1]}>", h)
+            self.check_attributes("harmonic", h, what)
+            if ("order" in h.attrib) == ("frequency" in h.attrib) or (
+                    not in_time and "order" not in h.attrib):
+                raise self.fail(f"{what}: <em:harmonic> needs " + (
+                    "one of order= (per revolution of the joint) or frequency= (Hz)" if in_time
+                    else "order= (per revolution of the joint)"), h)
+            key, hz = ("order", "") if "order" in h.attrib else ("frequency", "Hz")
+            terms.append(Harmonic(
+                self.number(h, key, what, hz, minimum=0.0, strictly=True),
+                self.number(h, "amplitude", what, unit),
+                math.radians(self.number(h, "phase", what, "deg", default=0.0)),
+                in_time=key == "frequency"))
+        return terms
 
     def read_absorber(self, element, gears, links, taken, done):
         """<em:absorber>, checked against its bodies by engine_model/absorber.py."""
@@ -644,3 +628,4 @@ class _Reader(ElementReader):
             if "position" in element.attrib:
                 position.append((joint, self.number(element, "position", what, unit)))
         return velocity, position
+

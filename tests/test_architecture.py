@@ -22,7 +22,7 @@ PACKAGE = ROOT / "engine_model"
 LAYERS = [
     ("base", ["errors", "atomic", "xmlsafe", "paths", "gears", "gear_fit", "version"]),
     ("description", ["model", "tables", "attributes", "absorber"]),
-    ("reader", ["elements", "kinematics", "geometry", "loader", "spec"]),
+    ("reader", ["elements", "kinematics", "geometry", "loader", "spec", "spec_source"]),
     ("system", ["system"]),
     ("physics", ["physics", "contact", "rhs", "compiled.pack", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium"]),

@@ -1,4 +1,4 @@
-"""Commands on a model: ``check``, ``analytic``, ``modes``."""
+"""Commands on a model: ``build``, ``check``, ``analytic``, ``modes``."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,6 +9,31 @@ import numpy as np
 from ..errors import EngineModelError
 from .base import allow_outside_option as _allow
 from .base import read_model as _model
+
+
+@click.command()
+@click.argument("spec", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
+              help="The URDF to write (table paths rewritten relative to its folder).")
+@_allow
+def build(spec: str, output: str, allow_outside: bool) -> None:
+    """Build the URDF of the train spec SPEC (.toml; docs/train-spec.md), checked as every
+    command checks a model (layout included) before it is written."""
+    from ..atomic import write_text
+    from ..spec import build_urdf
+    if Path(spec).suffix.lower() != ".toml":
+        raise EngineModelError(f"{spec}: a train spec is a .toml file")
+    text = build_urdf(spec, output, shown=spec)
+    train = _model(spec, allow_outside)         # errors name the spec's lines
+    out = Path(output)
+    write_text(out, text)
+    try:
+        _model(str(out), allow_outside)         # the file as written (its table paths)
+    except EngineModelError:
+        out.unlink(missing_ok=True)
+        raise
+    click.echo(f"wrote {output}: {len(train.gears)} gears, {len(train.meshes)} meshes, "
+               f"{len(train.loads)} loads ({len(text.splitlines())} lines)")
 
 
 @click.command()
@@ -92,4 +117,4 @@ def modes(model, flank, plot_path, campbell, speeds, allow_outside) -> None:
         click.echo(f"wrote {campbell}")
 
 
-COMMANDS = (check, analytic, modes)
+COMMANDS = (build, check, analytic, modes)
