@@ -301,3 +301,80 @@ def test_layout_errors_name_the_gear(spec):
     loop = FOUR + '\n[[mesh]]\ngears = ["cam", "pump"]\n'
     assert message(spec(loop)).startswith("train.toml:31: gear 'pump': the meshes give this gear "
                                           "two speeds")
+
+
+# --- a spec read directly, and the build command (issue 15) --------------------------------
+def test_a_spec_loads_directly_as_its_built_urdf(spec):
+    """load_model(SPEC.toml) reads the URDF the build writes, as if it stood beside the
+    spec: the same description but for the file's name and hash, and the same run."""
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    path = spec(FOUR)
+    out = path.with_name("four.urdf")
+    result = CliRunner().invoke(main, ["build", str(path), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert result.output == f"wrote {out}: 4 gears, 3 meshes, 2 loads " \
+        f"({len(out.read_text().splitlines())} lines)\n"
+    pm = pin.buildModelFromXML(out.read_text())          # Pinocchio reads it as it is
+    assert pm.nq == 16
+    direct, built = em.load_model(path), em.load_model(out)
+    assert direct.path == str(path) and direct.urdf == out.read_text()
+    import hashlib
+    assert direct.sha256 == hashlib.sha256(path.read_bytes()).hexdigest() != built.sha256
+    a = em.simulate(direct, 0.005, backend="scipy", rtol=1e-10)
+    b = em.simulate(built, 0.005, backend="scipy", rtol=1e-10)
+    # one URDF text read twice: the same equations, the same arithmetic
+    assert np.array_equal(a.t, b.t) and np.array_equal(a.positions, b.positions)
+    assert a.stats["contact_changes"] == b.stats["contact_changes"]
+
+
+def test_spec_tables_are_read_from_the_spec_folder_and_rewritten_for_the_output(spec, tree):
+    text = FOUR.replace('torque = 15', 'file = "../torques/generic_t1.csv"\nscale = 0.2')
+    path = spec(text)
+    model = em.load_model(path)
+    assert [ref for ref, _ in model.referenced_files] == ["../torques/generic_t1.csv"]
+    (tree.root / "out").mkdir()
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    out = tree.root / "out" / "deep.urdf"
+    assert CliRunner().invoke(main, ["build", str(path), "-o", str(out)]).exit_code == 0
+    assert 'file="../torques/generic_t1.csv"' in out.read_text()
+    assert em.load_model(out).referenced_files == model.referenced_files
+
+
+def test_spec_errors_and_a_bad_layout_stop_the_build_and_leave_no_file(spec):
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    path = spec(FOUR.replace('teeth = 60', 'teth = 60'))
+    out = path.with_name("bad.urdf")
+    result = CliRunner().invoke(main, ["build", str(path), "-o", str(out)])
+    assert result.exit_code == 2 and not out.exists()
+    assert result.stderr == (f"engine-model: error: {path}:21: gear 'idler': unknown key "
+                             f"'teth'; did you mean 'teeth'?\n")
+    # a pump placed by hand inside the idler's base circle: the layout check names the spec
+    path = spec(FOUR.replace('mesh_with = "idler"\nangle = 150', 'at = [0, 0.26]')
+                + '\n[[mesh]]\ngears = ["idler", "pump"]\n')
+    result = CliRunner().invoke(main, ["build", str(path), "-o", str(out)])
+    assert result.exit_code == 2 and not out.exists()
+    line = next(i for i, t in enumerate(path.read_text().splitlines(), 1) if t.startswith("gears"))
+    assert result.stderr == (f"engine-model: error: {path}:{line}: mesh 'idler_pump' (gears "
+                             f"'idler' and 'pump'): the frames put the centres 116 mm apart, "
+                             f"the gear data imply 162 mm, inside the sum of the base radii "
+                             f"({0.162 * math.cos(math.radians(20)) * 1e3:.6g} mm): the teeth "
+                             f"cannot mesh\n")
+
+
+def test_the_medium_duty_example_loads_and_runs():
+    root = Path(__file__).resolve().parents[1]
+    model = em.load_model(root / "urdf" / "medium_duty_i4.toml")
+    assert [g.link for g in model.gears] == ["crank", "idler", "cam", "fip", "compressor",
+                                             "oil_pump"]
+    assert model.speed_rpm == 1800
+    run = em.simulate(model, 0.005, backend="scipy")
+    assert run.success
+    # the crank follows the spec's firing harmonics [[2, 2.4, 0], [4, 0.5, 30]] (rad/s);
+    # the table's spline error is below 1e-9 of 2.9 rad/s (engine_model/model.py)
+    theta = run.q("crank_rot")
+    expected = 1800 * math.pi / 30 + 2.4 * np.cos(2 * theta) + 0.5 * np.cos(
+        4 * theta - math.radians(30))
+    assert np.abs(run.v("crank_rot") - expected).max() <= 2.9e-9 + 1e-13
