@@ -407,6 +407,7 @@ def _imports(path: Path):
 
 
 LAYERS = {"errors": -1, "absorber": -1, "attributes": 0, "tables": 0, "gears": 0, "paths": 0, "xmlsafe": 0,
+          "gear_fit": 0, "spec_source": 3,
           "contact": 0, "elements": 1, "model": 1, "kinematics": 2, "geometry": 3, "loader": 4,
           "system": 5}
 
