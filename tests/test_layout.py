@@ -22,6 +22,7 @@ from engine_model.gear_fit import ROUNDING_DISTANCE
 from engine_model.spec import build_urdf
 from engine_model.system import build_system
 from test_gear_fit import backlash_by_thickness, thinning_for
+from test_spec import FOUR
 
 URDF_DIR = __import__("pathlib").Path(__file__).resolve().parents[1] / "urdf"
 M, ALPHA = 0.003, math.radians(20.0)
@@ -30,47 +31,11 @@ PUMP_DISTANCE = M * (60 + 48) / 2            # 162 mm: the pump's distance from 
 
 
 def train_text(pump: str, mesh: bool = True, drive: str = "") -> str:
-    return f"""\
-[train]
-name = "layout"
-
-[defaults]
-module = 0.003
-pressure_angle = 20
-face_width = 0.025
-backlash = 100e-6
-bearing_stiffness = 2e8
-bearing_damping = 2000
-damping_ratio = 0.1
-
-[[gear]]
-name = "crank"
-teeth = 36
-at = [0, 0]
-
-[[gear]]
-name = "idler"
-teeth = 60
-mesh_with = "crank"
-angle = 90
-
-[[gear]]
-name = "pump"
-teeth = 48
-{pump}
-{'[[mesh]]' + chr(10) + 'gears = ["idler", "pump"]' if mesh else ''}
-
-[drive]
-gear = "crank"
-speed_rpm = 1500
-{drive}
-
-[[load]]
-name = "fip"
-gear = "pump"
-mean = 20
-harmonics = [[3, 30, 0]]
-"""
+    """The four-gear train of tests/test_spec.py with the pump placed by ``pump``."""
+    text = FOUR.replace('mesh_with = "idler"\nangle = 150', pump)
+    if drive:
+        text = text.replace("speed_rpm = 1500", "speed_rpm = 1500\n" + drive)
+    return text + ('\n[[mesh]]\ngears = ["idler", "pump"]\n' if mesh else "")
 
 
 def pump_at(distance: float, angle_deg: float = 150.0) -> str:
