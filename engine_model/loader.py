@@ -106,7 +106,7 @@ class _Reader(ElementReader):
             if ns == NAMESPACE:
                 if name not in TOP_LEVEL:
                     place = ("inside <link>" if name in IN_LINK else "inside <joint>"
-                             if name in IN_JOINT else "inside <em:load>")
+                             if name in IN_JOINT else "inside <em:load> or <em:drive>")
                     raise self.fail(f"<em:{name}> belongs {place}, not at the top level", child)
                 elements[name].append(child)
         joint_by_name = {j.name: j for j in joints}
@@ -533,9 +533,8 @@ class _Reader(ElementReader):
                     element, what, LOAD_COLUMNS), phase_deg=phase, scale=scale, line=line,
                     **extra))
             else:
-                terms = harmonics
                 loads.append(Load(name, joint, "harmonic", torque=self.number(
-                    element, "mean", what, "N m", default=0.0), harmonics=tuple(terms),
+                    element, "mean", what, "N m", default=0.0), harmonics=tuple(harmonics),
                     phase_deg=phase, scale=scale, line=line, **extra))
         return loads
 

@@ -192,3 +192,19 @@ def test_drive_harmonics_refuse_what_no_table_can_hold(tree):
     assert load_error(path) == (f"{path}:{line_of(text, '[drive]')}: drive on joint "
                                 f"'crank_rot': harmonic orders must be multiples of 1/8 per "
                                 f"revolution, got 0.3")
+
+
+@pytest.mark.parametrize("terms, expected", [
+    ('<em:harmonic frequency="30" amplitude="1"/>',
+     "drive on joint 'pinion_rot': <em:harmonic> needs order= (per revolution of the joint)"),
+    ('<em:harmonic order="2" amplitude="one"/>',
+     "drive on joint 'pinion_rot': amplitude must be a number, got 'one'"),
+    ('<em:initial joint="pinion_rot"/>',
+     "drive on joint 'pinion_rot': unexpected <initial> inside <em:drive>"),
+])
+def test_bad_drive_harmonics_in_a_urdf_are_one_line(tree, terms, expected):
+    old = '<em:drive joint="pinion_rot" speed="50"/>'
+    path = tree.variant("kahraman_singh_pair.urdf", "drive.urdf",
+                        (old, f'<em:drive joint="pinion_rot" speed="50">{terms}</em:drive>'))
+    line = line_of(path.read_text(), '  <em:drive')
+    assert load_error(path) == f"{path}:{line}: {expected}"
