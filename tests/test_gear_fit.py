@@ -110,3 +110,16 @@ def test_tip_circles_of_gears_that_do_not_mesh_must_not_overlap():
     assert [(a, b) for a, b, _ in found] == [("a", "b")]
     assert found[0][2] == pytest.approx(0.051)
     assert tip_overlaps(discs, meshing={frozenset("ab")}) == []
+
+
+def test_the_rounding_of_printed_positions_keeps_the_nominal_backlash():
+    """|a - a_0| <= ROUNDING_DISTANCE (1e-8 m: 9 printed digits on a train up to 1 m
+    across are off by <= 2e-9 m) keeps j_0 bit for bit; beyond it the involute relation."""
+    from engine_model.gear_fit import ROUNDING_DISTANCE
+    pair = GearPair(36, 60, 0.003, 20.0, 0.025)
+    a0 = pair.operating_center_distance
+    for da in (4.3e-10, -ROUNDING_DISTANCE):
+        assert mesh_fit(pair, a0 + da, 100e-6).backlash_operating == 100e-6
+    fit = mesh_fit(pair, a0 + 3 * ROUNDING_DISTANCE, 100e-6)
+    assert fit.backlash_operating - 100e-6 == pytest.approx(
+        2 * math.sin(math.radians(20)) * 3 * ROUNDING_DISTANCE, rel=1e-6)
