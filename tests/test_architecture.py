@@ -24,7 +24,7 @@ LAYERS = [
     # pure laws of arrays (numpy and numba twins); they know no System, so any layer may use them
     ("laws", ["physics", "physics.contact", "physics.tables", "physics.jit", "physics.journal"]),
     ("description", ["model", "tables", "attributes", "absorber"]),
-    ("reader", ["elements", "kinematics", "geometry", "loader", "spec"]),
+    ("reader", ["elements", "kinematics", "geometry", "loader", "spec", "table_sources", "spec_source"]),
     ("system", ["system"]),
     ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium"]),

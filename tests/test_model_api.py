@@ -395,30 +395,8 @@ def test_public_api_is_reachable_from_the_package():
 
 
 # --- 8. layers: the description imports no reader ------------------------------------
-def _imports(path: Path):
-    """(module, names, inside a function) of each relative import."""
-    tree = ast.parse(path.read_text())
-    inner = {id(node) for function in ast.walk(tree)
-             if isinstance(function, (ast.FunctionDef, ast.AsyncFunctionDef))
-             for node in ast.walk(function) if isinstance(node, ast.ImportFrom)}
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.level:
-            yield node.module or "", [a.name for a in node.names], id(node) in inner
-
-
-LAYERS = {"errors": -1, "absorber": -1, "attributes": 0, "tables": 0, "gears": 0, "paths": 0, "xmlsafe": 0,
-          "contact": 0, "elements": 1, "model": 1, "kinematics": 2, "geometry": 3, "loader": 4,
-          "system": 5}
-
-
-@pytest.mark.parametrize("module", ["model", "attributes", "elements", "kinematics", "geometry",
-                                    "loader", "system"])
-def test_description_and_reader_import_only_downward_at_module_level(module):
-    for target, names, inner in _imports(PACKAGE / f"{module}.py"):
-        assert not inner, f"{module} imports .{target} inside a function"
-        assert LAYERS[target] < LAYERS[module], f"{module} imports .{target} (up)"
-        private = [n for n in names if n.startswith("_")]
-        assert not private, f"{module} imports private {private} from .{target}"
+# (the import graph of the whole package, function-level imports included, is checked by
+# tests/test_architecture.py: no circles, no private names across modules, layers down)
 
 
 def test_with_speed_reads_tables_through_the_reader_it_came_from(tree):
