@@ -7,14 +7,14 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from .elements import local_name
-from .spec import TrainSpec, read_spec
+from .spec import TrainSpec, read_plain_spec
 from .spec.writer import write_urdf
 from .xmlsafe import XmlDocument, parse_xml
 
 
 def spec_document(path: Path, shown: str) -> XmlDocument:
     """The URDF of the spec at ``path`` (tables relative to its folder), parsed."""
-    spec = read_spec(path, shown)
+    spec = read_plain_spec(path, shown)
     folder = path.parent.absolute()
     return spec_lines(parse_xml(write_urdf(spec, path.name, folder, folder), shown), spec)
 

@@ -438,14 +438,21 @@ def test_another_engine_with_a_camshaft_builds_from_its_spec(tmp_path):
 
 
 def test_the_train_layer_refuses_a_camshaft_and_says_who_builds_it(tmp_path):
+    """A camshaft spec is never loaded without its valvetrain: the reader (and its
+    build_urdf) refuse it in one line that says how to build it; the build command builds
+    it with the reference engine's builder, and the URDF then loads."""
     path = tmp_path / "engine.toml"
     path.write_text(REF_TEXT)
+    expected = (f"engine.toml:{_line(REF_TEXT, '[camshaft]')}: [camshaft]: a spec with a "
+                "camshaft is built, then its URDF loaded: engine-model build engine.toml -o "
+                "engine.urdf (the valves' static initial state needs "
+                "engine_model.reference_engine.build_urdf)")
     with pytest.raises(SpecError) as info:
         build_urdf(path, shown=path.name)
-    assert str(info.value) == (
-        f"engine.toml:{_line(REF_TEXT, '[camshaft]')}: [camshaft]: a camshaft and its valve "
-        "groups are built by engine_model.reference_engine.build_urdf (their static initial "
-        "state needs the system layer)")
+    assert str(info.value) == expected
+    with pytest.raises(SpecError) as info:
+        em.load_model(REFERENCE)
+    assert "a spec with a camshaft is built, then its URDF loaded" in str(info.value)
 
 
 # --- a spec read directly, and the build command (issue 15) --------------------------------

@@ -18,17 +18,19 @@ from .base import read_model as _model
 @_allow
 def build(spec: str, output: str, allow_outside: bool) -> None:
     """Build the URDF of the train spec SPEC (.toml; docs/train-spec.md), checked as every
-    command checks a model (layout included) before it is written."""
+    command checks a model (layout included) before it is kept."""
     from ..atomic import write_text
-    from ..spec import build_urdf
+    from ..reference_engine.build import build_urdf   # any spec; a [camshaft] one too
     if Path(spec).suffix.lower() != ".toml":
         raise EngineModelError(f"{spec}: a train spec is a .toml file")
+    from ..spec.document import read_document
+    if read_document(Path(spec), spec).single("camshaft") is None:
+        _model(spec, allow_outside)             # layout errors name the spec's lines
     text = build_urdf(spec, output, shown=spec)
-    train = _model(spec, allow_outside)         # errors name the spec's lines
     out = Path(output)
     write_text(out, text)
     try:
-        _model(str(out), allow_outside)         # the file as written (its table paths)
+        train = _model(str(out), allow_outside)  # the file as written (its table paths)
     except EngineModelError:
         out.unlink(missing_ok=True)
         raise

@@ -17,7 +17,7 @@ from .train import TrainSpec, blank, read_train
 from .valvetrain import read_valvetrain
 from .writer import write_urdf
 
-__all__ = ["SpecError", "TrainSpec", "read_spec", "build_urdf", "blank"]
+__all__ = ["SpecError", "TrainSpec", "read_spec", "read_plain_spec", "build_urdf", "blank"]
 
 
 def read_spec(path: str | Path, shown: str | None = None) -> TrainSpec:
@@ -28,16 +28,25 @@ def read_spec(path: str | Path, shown: str | None = None) -> TrainSpec:
     return spec
 
 
+def read_plain_spec(path: str | Path, shown: str | None = None) -> TrainSpec:
+    """The laid-out train of a spec without a [camshaft] (what the reader can turn into a
+    model by itself); a camshaft spec is refused in one line that says how to build it."""
+    path = Path(path)
+    doc = read_document(path, shown)
+    spec = read_train(doc)
+    camshaft, _ = read_valvetrain(doc, spec)
+    if camshaft is not None:
+        raise doc.single("camshaft").fail(
+            f"a spec with a camshaft is built, then its URDF loaded: engine-model build "
+            f"{doc.shown} -o {Path(doc.shown).with_suffix('.urdf')} (the valves' static "
+            f"initial state needs engine_model.reference_engine.build_urdf)")
+    return spec
+
+
 def build_urdf(path: str | Path, out: str | Path | None = None, shown: str | None = None) -> str:
     """URDF text for the spec at ``path``; table paths are rewritten relative to the folder
     of ``out`` (default: the spec's own folder, where the URDF would stand beside it)."""
     path = Path(path)
-    doc = read_document(path, shown)
-    spec = read_train(doc)
+    spec = read_plain_spec(path, shown)
     target = Path(out).parent if out is not None else path.parent
-    camshaft, _ = read_valvetrain(doc, spec)
-    if camshaft is not None:
-        raise doc.single("camshaft").fail(
-            "a camshaft and its valve groups are built by engine_model.reference_engine."
-            "build_urdf (their static initial state needs the system layer)")
     return write_urdf(spec, path.name, path.parent.absolute(), target.absolute())
