@@ -452,6 +452,65 @@ class GearTrain:
         changed = dataclasses.replace(changed, notes=mesh.notes + (f"with_mesh: {note}",))
         return self.replace(meshes=tuple(changed if m.name == name else m for m in self.meshes))
 
+    def with_bearing(self, joint: str, **changes) -> "GearTrain":
+        """The same train with the bearing on prismatic joint ``joint`` changed:
+        ``stiffness`` (N/m, > 0), ``damping`` (N s/m, >= 0), checked as the file's are."""
+        names = tuple(b.joint for b in self.bearings)
+        if joint not in names:
+            raise NameLookupError("bearing", joint, names)
+        what = f"bearing on joint '{joint}'"
+        rules = {"stiffness": ("N/m", 0.0, True), "damping": ("N s/m", 0.0, False)}
+        values = {}
+        for key, value in changes.items():
+            if key not in rules:
+                raise unknown_attribute(what, key, rules)
+            values[key] = check_number(what, key, value, *rules[key])
+        return self.replace(bearings=tuple(dataclasses.replace(b, **values) if b.joint == joint
+                                           else b for b in self.bearings))
+
+    def with_load(self, name: str, **changes) -> "GearTrain":
+        """The same train with load ``name``'s ``scale`` (-) or ``phase`` (deg) changed,
+        checked as the file's are."""
+        self.load(name)
+        what = f"load '{name}'"
+        fields = {"scale": ("scale", ""), "phase": ("phase_deg", "deg")}
+        values = {}
+        for key, value in changes.items():
+            if key not in fields:
+                if key in ATTRIBUTES["load"]:
+                    raise ModelError(f"{what}: {key} cannot be changed here (edit the model "
+                                     f"file)")
+                raise unknown_attribute(what, key, fields)
+            values[fields[key][0]] = check_number(what, key, value, fields[key][1])
+        return self.replace(loads=tuple(dataclasses.replace(l, **values) if l.name == name
+                                        else l for l in self.loads))
+
+    def with_link(self, name: str, **changes) -> "GearTrain":
+        """The same train with link ``name``'s ``mass`` (kg, > 0) or ``izz`` (kg m^2, >= 0)
+        changed, checked as the file's <inertial> is; the Pinocchio model is built from
+        ``bodies``, so the dynamics see the new inertia. Mesh damping derived from a damping
+        ratio depends on the inertias: ``engine_model.sweep.vary_model`` derives it again
+        (the description layer has no Pinocchio)."""
+        links = self.bodies.links if self.bodies else ()
+        names = tuple(link.name for link in links)
+        if name not in names:
+            raise NameLookupError("link", name, names)
+        what = f"link '{name}'"
+        rules = {"mass": ("kg", 0.0, True), "izz": ("kg m^2", 0.0, False)}
+        link = links[names.index(name)]
+        values = {}
+        for key, value in changes.items():
+            if key not in rules:
+                raise unknown_attribute(what, key, rules)
+            values[key] = check_number(what, key, value, *rules[key])
+        if link.mass == 0.0:
+            raise ModelError(f"{what}: has no <inertial> to change")
+        inertia = link.inertia[:5] + (values.pop("izz", link.inertia[5]),)
+        changed = dataclasses.replace(link, inertia=inertia, **values)
+        bodies = dataclasses.replace(self.bodies, links=tuple(
+            changed if l.name == name else l for l in links))
+        return self.replace(bodies=bodies)
+
     def at_rest(self) -> "GearTrain":
         """The same train starting with every joint at rest (drives still follow their
         speed): the default is the nominal speeds where the drives fix them."""

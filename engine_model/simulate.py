@@ -45,7 +45,8 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     (default: the whole run). ``initial``: "file" (the default) starts from the model's
     ``<em:initial>`` positions and velocities; "static" from the static equilibrium of the
     free joints at t_start under the loads' cycle means, drives held, meshes on the flank
-    their load presses, every joint at its nominal speed (engine_model/equilibrium.py).
+    their load presses, every joint at its nominal speed (engine_model/equilibrium.py);
+    a Run of the same model continues it from its final state (t_start = its last time).
 
     rtol, atol, method (a scipy Runge-Kutta or implicit method name) and max_step (s) go to
     the stepper; further SolverSettings fields (hysteresis, step_cap_fraction, chatter_limit,
@@ -89,6 +90,8 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     if initial == "static":              # engine_model/equilibrium.py
         from .equilibrium import static_start
         sys = static_start(sys, float(t_start))
+    elif isinstance(initial, Run):       # continue a run from its final state
+        sys = continued(sys, initial, float(t_start))
     elif initial != "file":
         raise EngineModelError(f"unknown initial '{initial}'; choose 'file' or 'static'")
     if backend == "compiled":
@@ -105,3 +108,19 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     if check and run.status != 0:
         raise SolverError(traj.message, None, None)
     return run
+
+
+def continued(sys, run: Run, t_start: float):
+    """``sys`` starting at ``t_start`` from ``run``'s final positions and velocities (the run
+    of the same model that ended there): the nominal rotation q0 + omega_nom t is moved so
+    that it passes through the final positions at t_start."""
+    import dataclasses
+    from .errors import EngineModelError
+    if run.joint_names != sys.joint_names or float(run.t[-1]) != t_start:
+        raise EngineModelError(f"initial: a Run continues only the same model from its last "
+                               f"time ({float(run.t[-1]):.9g} s), got t_start {t_start:.9g} s")
+    q0 = np.asarray(run.positions[-1] - sys.omega_nominal * t_start)
+    v0 = np.array(run.velocities[-1])
+    q0.setflags(write=False)
+    v0.setflags(write=False)
+    return dataclasses.replace(sys, q0=q0, v0=v0)

@@ -21,8 +21,22 @@ from .base import v_min_option as _v_min
 @click.option("--speed", default=None, metavar="START:STOP:STEP",
               help="Engine speeds (rpm) of the model's drive; or a,b,c.")
 @click.option("--t-end", type=float, default=None, help="Run length (s).")
-@click.option("--cycles", type=float, default=None,
-              help="Engine cycles (4 pi rad of the drive joint) analysed per run.")
+@click.option("--vary", "varies", multiple=True, metavar="NAME.ATTR=SPEC",
+              help="Any numeric attribute of a mesh (backlash, stiffness, damping, "
+                   "damping_ratio), bearing joint (stiffness, damping), load (scale, phase) "
+                   "or link (mass, izz); SPEC START:STOP:STEP, a,b,c, normal(MEAN,SD) or "
+                   "uniform(LO,HI) (with --samples, --seed). Repeatable.")
+@click.option("--samples", type=int, default=None,
+              help="Builds drawn from the --vary distributions.")
+@click.option("--seed", type=int, default=None,
+              help="Seed of the draws (numpy default_rng): same seed, same cases.")
+@click.option("--cycles", default=None, metavar="N|auto",
+              help="Engine cycles (4 pi rad of the drive joint) analysed per run, or auto: "
+                   "until the 95 % interval of the total impulse is within --ci of its mean.")
+@click.option("--ci", type=float, default=None,
+              help="With --cycles auto: interval half width / mean to reach [default: 0.05].")
+@click.option("--max-cycles", type=int, default=None,
+              help="With --cycles auto: measured cycles at most [default: 30].")
 @click.option("--settle", type=float, default=None,
               help="Engine cycles run before the analysed ones [default: 1].")
 @click.option("--window", default=None,
@@ -52,13 +66,15 @@ from .base import v_min_option as _v_min
               help="Progress bar on stderr [default: when stderr is a terminal].")
 @click.option("--allow-outside", is_flag=True,
               help="Let the model reference files outside its folder tree.")
-def sweep(model, phases, speed, t_end, cycles, settle, window, out, workers, scheduler,
-          case_timeout, max_retries, retry_failed, arct, v_min, f_min, rtol, atol, method,
-          max_step, backend, record, progress, allow_outside) -> None:
+def sweep(model, phases, speed, t_end, varies, samples, seed, cycles, ci, max_cycles, settle,
+          window, out, workers, scheduler, case_timeout, max_retries, retry_failed, arct,
+          v_min, f_min, rtol, atol, method, max_step, backend, record, progress,
+          allow_outside) -> None:
     """Simulate MODEL over a grid of load phases (and engine speeds) into OUT, and summarise
     the impact impulse of each case (OUT/summary.parquet, .csv). Re-running resumes."""
     from ..sweep import (AllCasesFailed, SweepInterrupted, SweepWarning, parse_phase_option,
                         parse_values)
+    from ..sweep.plan import parse_cycles
     from ..sweep import sweep as run_sweep
     grid = {}
     for text in phases:
@@ -67,6 +83,7 @@ def sweep(model, phases, speed, t_end, cycles, settle, window, out, workers, sch
             raise EngineModelError(f"--phase {load} given twice")
         grid[load] = values
     speeds = parse_values(speed, "--speed") if speed is not None else None
+    vary = vary_option(varies)
     solver = {k: v for k, v in dict(rtol=rtol, atol=atol, method=method,
                                    max_step=max_step, backend=backend,
                                    record=record).items() if v is not None}
@@ -74,7 +91,9 @@ def sweep(model, phases, speed, t_end, cycles, settle, window, out, workers, sch
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SweepWarning)     # said below, as an error
         try:
-            df = run_sweep(model, grid, speeds, t_end=t_end, cycles=cycles, settle=settle,
+            df = run_sweep(model, grid, speeds, t_end=t_end, cycles=parse_cycles(cycles),
+                           settle=settle, vary=vary, samples=samples, seed=seed, ci=ci,
+                           max_cycles=max_cycles,
                            window=parse_window(window), out=out, workers=workers,
                            scheduler=scheduler, case_timeout=case_timeout,
                            max_retries=max_retries, retry_failed=retry_failed, arct=arct,
@@ -92,12 +111,24 @@ def sweep(model, phases, speed, t_end, cycles, settle, window, out, workers, sch
                          f"{first['message']}); see {Path(out) / 'summary.csv'}")
 
 
+def vary_option(texts) -> dict:
+    """Repeated ``--vary NAME.ATTR=SPEC`` as {NAME.ATTR: values or Distribution}."""
+    from ..sweep.plan import parse_vary_option
+    vary = {}
+    for text in texts:
+        key, spec = parse_vary_option(text)
+        if key in vary:
+            raise EngineModelError(f"--vary {key} given twice")
+        vary[key] = spec
+    return vary
+
+
 def summary_table(df) -> str:
     """A plain-text table of a sweep summary: parameters, impulse per mesh, status."""
     manifest = df.attrs.get("engine_model.sweep", {})
     metrics = manifest.get("metrics", {})
     meshes = manifest.get("meshes", [])
-    params = [c for c in df.columns if c.startswith("phase_")] + (
+    params = [c for c in df.columns if c.startswith(("vary_", "phase_"))] + (
         ["speed_rpm"] if "speed_rpm" in df.columns else [])
     lines = []
     if metrics:
@@ -105,15 +136,19 @@ def summary_table(df) -> str:
                      f"{metrics['v_min']:g} m/s, f_min = {metrics['f_min']:g} N, window "
                      f"{df['window_start'].iloc[0]:g} .. {df['window_end'].iloc[0]:g} s"
                      + ("" if df["window_start"].nunique() == 1 else " (first case)"))
-    head = "".join(f"{p.removeprefix('phase_'):>10}" for p in params)
-    head += "".join(f"{m:>12}" for m in meshes) + f"{'total':>12}  status"
+    head = "".join(f"{p.removeprefix('phase_').removeprefix('vary_'):>10} " for p in params)
+    head += "".join(f"{m:>12}" for m in meshes) + f"{'total':>12}{'per cycle':>12}{'+-95%':>10}{'cycles':>7}  status"
     lines.append(head)
     for _, row in df.iterrows():
-        line = "".join(f"{row[p]:>10g}" for p in params)
+        line = "".join(f"{row[p]:>10.4g} " for p in params)
         for m in meshes + ["total"]:
             v = row[f"impulse_{m}"]
             line += f"{'-':>12}" if (isinstance(v, float) and math.isnan(v)) else f"{v:>12.5g}"
-        line += f"  {row['status']}"
+        mean = row["impulse_total_mean"]
+        half = 0.5 * (row["impulse_total_ci_high"] - row["impulse_total_ci_low"])
+        line += f"{'-':>12}" if math.isnan(mean) else f"{mean:>12.5g}"
+        line += f"{'-':>10}" if math.isnan(half) else f"{half:>10.3g}"
+        line += f"{row['cycles']:>7d}  {row['status']}"
         if row["status"] != "ok" and row["message"]:
             line += f": {row['message']}"
         lines.append(line)

@@ -56,12 +56,14 @@ def _default_workers() -> int:
 
 
 def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None = None,
-          cycles: float | None = None, settle: float | None = None,
+          cycles: float | str | None = None, settle: float | None = None,
           window: tuple[float, float] | None = None, out, workers: int | None = None,
           scheduler: str | None = None, case_timeout: float | None = None,
           max_retries: int = 2, retry_failed: bool = False, arct: float | None = None,
           v_min: float | None = None, f_min: float | None = None, solver: dict | None = None,
-          progress: bool | None = None, allow_outside: bool = False):
+          progress: bool | None = None, allow_outside: bool = False, vary: dict | None = None,
+          samples: int | None = None, seed: int | None = None, ci: float | None = None,
+          max_cycles: int | None = None):
     """Run (or resume) a sweep and return its summary as a pandas DataFrame.
 
     model: a model file path (or a GearTrain as read from its file). phases: {load: degrees};
@@ -74,7 +76,12 @@ def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None
     worker that overruns it by backends.kill_grace is killed). max_retries: reruns of a case
     that killed its worker. retry_failed: recompute failed, errored and timed-out cases.
     arct, v_min, f_min: impact-impulse settings (engine_model.rattle). solver: simulate()
-    settings.
+    settings. vary: {"NAME.ATTR": values, "START:STOP:STEP" text, or "normal(MEAN,SD)" /
+    "uniform(LO,HI)"} for any numeric attribute of a mesh, bearing, load or link (full
+    factorial with phases and speeds; distributions give ``samples`` builds drawn from
+    ``seed``). Every case stores its impact impulse per measured cycle; ``cycles="auto"``
+    adds cycles until the total's 95 % interval is within ``ci`` (default 0.05) of its mean
+    or ``max_cycles`` (default 30) is reached (confidence.enough_cycles).
 
     Returns the summary also when cases failed (each row has its status and message); when
     no case succeeded it warns (SweepWarning), and the command exits non-zero. Ctrl-C or
@@ -90,7 +97,8 @@ def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None
                          "'engine-model[tables]'") from None
     plan = plan_sweep(model, phases, speeds, t_end=t_end, cycles=cycles, settle=settle,
                       window=window, arct=arct, v_min=v_min, f_min=f_min, solver=solver,
-                      allow_outside=allow_outside)
+                      allow_outside=allow_outside, vary=vary, samples=samples, seed=seed,
+                      ci=ci, max_cycles=max_cycles)
     if scheduler is None:
         scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
     if scheduler in ("local", ""):
@@ -151,7 +159,16 @@ def _job(plan: SweepPlan, case, attempt: int, timeout) -> dict:
                 phases=[list(p) for p in case.phases], speed_rpm=case.speed_rpm,
                 t_end=case.t_end, window=list(case.window), solver=plan.solver,
                 metrics=plan.metric_settings(), attempt=attempt, version=plan.version,
+                vary=[list(v) for v in case.vary], build=case.build, cycles=_cycles(plan),
+                auto=({k: plan.timing[k] for k in ("ci", "max_cycles")}
+                      if plan.timing.get("cycles") == "auto" else None),
                 timeout=timeout, hooks={k: os.environ[k] for k in HOOKS if os.environ.get(k)})
+
+
+def _cycles(plan: SweepPlan):
+    """Measured engine cycles of each case (None for t_end sweeps: the window is one)."""
+    cycles = plan.timing.get("cycles")
+    return cycles if isinstance(cycles, float) else None
 
 
 def _progress_bar(total: int, initial: int, enabled: bool | None):

@@ -15,12 +15,14 @@ import itertools
 import json
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import EngineModelError
+from .variants import target, vary_model
 
 STATUSES = ("ok", "failed", "error", "timeout", "crashed")
 RETRYABLE = ("failed", "error", "timeout", "crashed")
@@ -31,6 +33,8 @@ MANIFEST_VERSION = 2
 # version 2: case files carry a checksum of their data and the inputs they were made from;
 # the case id covers every referenced file by name and content
 CASE_FORMAT_VERSION = 2
+CI_DEFAULT = 0.05        # --cycles auto: interval half width / mean to reach
+MAX_CYCLES_DEFAULT = 30  # --cycles auto: measured cycles at most
 ENGINE_CYCLE = 4 * math.pi   # rad of the drive joint: one four-stroke cycle, 2 crank turns
 
 
@@ -78,6 +82,69 @@ def parse_phase_option(text: str) -> tuple[str, list[float]]:
     return load, parse_values(spec, f"--phase {load}")
 
 
+def parse_cycles(text):
+    """``--cycles``: a number of engine cycles, or "auto" (None stays None)."""
+    if text is None or str(text).strip() == "auto":
+        return None if text is None else "auto"
+    try:
+        return float(text)
+    except ValueError:
+        raise SweepError(f"--cycles: expected a number of cycles or 'auto', got '{text}'") \
+            from None
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A Monte-Carlo spec: ``normal(MEAN,SD)`` or ``uniform(LO,HI)``."""
+    kind: str
+    a: float
+    b: float
+
+    def draw(self, rng, n: int) -> np.ndarray:
+        return rng.normal(self.a, self.b, n) if self.kind == "normal" else \
+            rng.uniform(self.a, self.b, n)
+
+    def __str__(self) -> str:
+        return f"{self.kind}({self.a:g},{self.b:g})"
+
+
+DISTRIBUTION = re.compile(r"^\s*(normal|uniform)\s*\(\s*([^,()]+?)\s*,\s*([^,()]+?)\s*\)\s*$")
+
+
+def parse_vary_option(text: str) -> tuple[str, object]:
+    """``NAME.ATTR=SPEC`` as (NAME.ATTR, values or Distribution); SPEC is START:STOP:STEP,
+    a,b,c, normal(MEAN,SD) or uniform(LO,HI)."""
+    if "=" not in text:
+        raise SweepError(f"--vary must be NAME.ATTR=SPEC, got '{text}'")
+    key, spec = (x.strip() for x in text.split("=", 1))
+    return key, parse_spec(spec, f"--vary {key}")
+
+
+def parse_spec(spec: str, what: str):
+    if "(" in spec or ")" in spec:
+        match = DISTRIBUTION.match(spec)
+        try:
+            a, b = (float(match.group(2)), float(match.group(3))) if match else (None, None)
+        except ValueError:
+            match = None
+        if not match or not (math.isfinite(a) and math.isfinite(b)):
+            raise SweepError(f"{what}: expected normal(MEAN,SD) or uniform(LO,HI) with "
+                             f"finite numbers, got '{spec}'")
+        kind = match.group(1)
+        if kind == "normal" and not b > 0:
+            raise SweepError(f"{what}: normal(MEAN,SD) needs SD > 0, got '{spec}'")
+        if kind == "uniform" and not b > a:
+            raise SweepError(f"{what}: uniform(LO,HI) needs HI > LO, got '{spec}'")
+        return Distribution(kind, a, b)
+    try:
+        return parse_values(spec, what)
+    except SweepError:
+        if ":" in spec:
+            raise
+        raise SweepError(f"{what}: expected START:STOP:STEP, a,b,c, normal(MEAN,SD) or "
+                         f"uniform(LO,HI), got '{spec}'") from None
+
+
 @dataclass(frozen=True)
 class Case:
     """One point of the grid: phases (load, deg), speed (rpm, or None), end time and the
@@ -90,20 +157,25 @@ class Case:
     window: tuple[float, float]
     files: tuple[tuple[str, str, str], ...]
     case_id: str
+    vary: tuple[tuple[str, float], ...] = ()    # (NAME.ATTR, value)
+    build: int | None = None                    # the sample's index in a Monte-Carlo study
 
     def label(self) -> str:
         parts = [f"{load}={deg:g}" for load, deg in self.phases]
+        parts += [f"{key}={value:.6g}" for key, value in self.vary]
         if self.speed_rpm is not None:
             parts.append(f"{self.speed_rpm:g} rpm")
         return " ".join(parts) or "base"
 
     def params(self) -> dict:
         return dict(phases={k: v for k, v in self.phases}, speed_rpm=self.speed_rpm,
-                    t_end=self.t_end, window=list(self.window))
+                    t_end=self.t_end, window=list(self.window),
+                    vary={k: v for k, v in self.vary}, build=self.build)
 
 
-def case_model(model, phases, speed_rpm):
+def case_model(model, phases, speed_rpm, vary=()):
     """The case's description: a new GearTrain, the shared one is never changed."""
+    model = vary_model(model, vary)
     for load, deg in phases:
         model = model.with_load_phase(load, deg)
     if speed_rpm is not None:
@@ -147,7 +219,7 @@ def solver_settings(solver: dict | None) -> dict:
 
 
 def case_id(model_sha256: str, files, phases, speed_rpm, t_end, solver: dict, version: str,
-            record_from: float | None = None) -> str:
+            record_from: float | None = None, vary=(), auto: dict | None = None) -> str:
     """Hash of what determines the result file: the model file and each referenced file
     (name and sha256; ``files`` as model_files gives them), case parameters, solver
     settings, package version, case-file format, and where the file starts (record_from, s:
@@ -160,6 +232,10 @@ def case_id(model_sha256: str, files, phases, speed_rpm, t_end, solver: dict, ve
                case_format=CASE_FORMAT_VERSION)
     if record_from is not None:
         key["record_from"] = float(record_from)
+    if vary:       # (absent when nothing is varied: the ids of older sweeps stay)
+        key["vary"] = sorted([str(k), float(v)] for k, v in vary)
+    if auto:
+        key["cycles_auto"] = auto
     text = json.dumps(key, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
@@ -203,6 +279,13 @@ class SweepPlan:
     allow_outside: bool
     cases: tuple[Case, ...]
     version: str
+    vary: dict = dataclasses.field(default_factory=dict)   # NAME.ATTR -> values or spec text
+    samples: int | None = None
+    seed: int | None = None
+
+    @property
+    def vary_keys(self) -> tuple[str, ...]:
+        return tuple(self.vary)
 
     def metric_settings(self) -> dict:
         """arct (s), v_min (m/s), f_min (N): what the case metrics are computed with."""
@@ -216,7 +299,10 @@ class SweepPlan:
                     referenced_files=[list(f) for f in self.referenced_files],
                     meshes=list(self.mesh_names),
                     grid=dict(phases={k: list(v) for k, v in self.phase_values.items()},
-                              speeds_rpm=None if self.speeds is None else list(self.speeds)),
+                              speeds_rpm=None if self.speeds is None else list(self.speeds),
+                              vary={k: v if isinstance(v, str) else list(v)
+                                    for k, v in self.vary.items()},
+                              samples=self.samples, seed=self.seed),
                     timing=self.timing, solver=self.solver,
                     metrics={k: v for k, v in self.metrics.as_dict().items() if k != "window"},
                     cases=len(self.cases))
@@ -228,7 +314,20 @@ def absolute(path: Path) -> Path:
     return path if path.is_absolute() else Path(os.getcwd()) / path
 
 
-def _timing(model, t_end, cycles, settle, window) -> dict:
+def _auto(ci, max_cycles) -> dict:
+    """The stopping rule of ``cycles="auto"``: relative half width ``ci`` and ``max_cycles``."""
+    from ..confidence import MIN_CYCLES
+    ci = CI_DEFAULT if ci is None else float(ci)
+    max_cycles = MAX_CYCLES_DEFAULT if max_cycles is None else max_cycles
+    if not (math.isfinite(ci) and 0 < ci < 1):
+        raise SweepError(f"ci must be in (0, 1) (a fraction of the mean), got {ci:g}")
+    if int(max_cycles) != max_cycles or max_cycles < MIN_CYCLES:
+        raise SweepError(f"max_cycles must be a whole number >= {MIN_CYCLES}, got "
+                         f"{max_cycles}")
+    return dict(ci=ci, max_cycles=int(max_cycles))
+
+
+def _timing(model, t_end, cycles, settle, window, auto) -> dict:
     from ..rattle import check_window
     if (t_end is None) == (cycles is None):
         raise SweepError("give either t_end (s) or cycles (with settle) for the sweep's runs")
@@ -239,12 +338,18 @@ def _timing(model, t_end, cycles, settle, window) -> dict:
                              f"{len(model.drives)}: give t_end instead")
         if window is not None:
             raise SweepError("with cycles the window is the last cycles; do not give window")
-        if not (float(cycles) > 0):
-            raise SweepError(f"cycles must be > 0, got {cycles}")
         settle = 1.0 if settle is None else float(settle)
         if not settle >= 0:
             raise SweepError(f"settle must be >= 0 cycles, got {settle}")
-        return dict(mode="cycles", cycles=float(cycles), settle=settle)
+        if cycles == "auto":
+            return dict(mode="cycles", cycles="auto", settle=settle, **auto)
+        try:
+            cycles = float(cycles)
+        except (TypeError, ValueError):
+            raise SweepError(f"cycles must be a number > 0 or 'auto', got '{cycles}'") from None
+        if not cycles > 0:
+            raise SweepError(f"cycles must be > 0, got {cycles:g}")
+        return dict(mode="cycles", cycles=cycles, settle=settle)
     if settle is not None:
         raise SweepError("settle goes with cycles, not with t_end")
     t_end = float(t_end)
@@ -257,9 +362,51 @@ def _timing(model, t_end, cycles, settle, window) -> dict:
     return dict(mode="t_end", t_end=t_end, window=list(win), window_default=window is None)
 
 
+def vary_grid(model, vary, samples, seed, phase_loads) -> tuple[dict, list]:
+    """The varied parameters' values and builds: ({NAME.ATTR: values or spec text},
+    [(build index or None, ((NAME.ATTR, value), ...)), ...]). Lists combine as a full
+    factorial; distributions give ``samples`` builds drawn with numpy's default_rng(seed)
+    in the order the parameters are given (same seed, same builds, bit for bit)."""
+    lists, dists, shown = {}, {}, {}
+    for key, spec in dict(vary or {}).items():
+        kind, name, attr = target(model, key)
+        if kind == "load" and attr == "phase" and name in phase_loads:
+            raise SweepError(f"--vary {key}: the phase of load '{name}' is also given by "
+                             f"--phase; give it once")
+        if isinstance(spec, str):
+            spec = parse_spec(spec, f"--vary {key}")
+        if isinstance(spec, Distribution):
+            dists[key], shown[key] = spec, str(spec)
+        else:
+            vals = [float(v) for v in np.atleast_1d(np.asarray(spec, float))]
+            if not vals or not all(map(math.isfinite, vals)):
+                raise SweepError(f"--vary {key}: expected finite numbers, got {spec!r}")
+            lists[key] = shown[key] = tuple(vals)
+    if dists and samples is None:
+        raise SweepError(f"--vary {next(iter(dists))}={dists[next(iter(dists))]}: a "
+                         f"distribution needs --samples N (and --seed S)")
+    if not dists and (samples is not None or seed is not None):
+        raise SweepError("--samples and --seed go with a distribution in --vary "
+                         "(normal(MEAN,SD) or uniform(LO,HI))")
+    builds: list = [(None, ())]
+    if dists:
+        if int(samples) != samples or samples < 1:
+            raise SweepError(f"--samples must be a whole number >= 1, got {samples}")
+        if seed is None:
+            raise SweepError("--samples needs --seed S: the builds are drawn from it, so the "
+                             "same seed gives the same cases")
+        rng = np.random.default_rng(int(seed))
+        draws = {key: dist.draw(rng, int(samples)) for key, dist in dists.items()}
+        builds = [(i, tuple((key, float(draws[key][i])) for key in dists))
+                  for i in range(int(samples))]
+    combos = [tuple(zip(lists, values)) for values in itertools.product(*lists.values())]
+    return shown, [(b, drawn + combo) for b, drawn in builds for combo in combos]
+
+
 def plan_sweep(model, phases=None, speeds=None, *, t_end=None, cycles=None, settle=None,
                window=None, arct=None, v_min=None, f_min=None, solver=None,
-               allow_outside=False) -> SweepPlan:
+               allow_outside=False, vary=None, samples=None, seed=None, ci=None,
+               max_cycles=None) -> SweepPlan:
     """Check the inputs and list the cases (no simulation)."""
     from ..version import __version__
     from ..loader import load_model
@@ -288,33 +435,48 @@ def plan_sweep(model, phases=None, speeds=None, *, t_end=None, cycles=None, sett
                              f"sweep needs exactly one <em:drive>")
         if not speed_list or not all(math.isfinite(v) and v > 0 for v in speed_list):
             raise SweepError(f"speeds must be > 0 rpm, got {list(speed_list)}")
-    timing = _timing(model, t_end, cycles, settle, window)
+    shown, builds = vary_grid(model, vary, samples, seed, phase_values)
+    auto = _auto(ci, max_cycles) if cycles == "auto" else None
+    if cycles != "auto" and (ci is not None or max_cycles is not None):
+        raise SweepError("ci and max_cycles go with cycles='auto' (--cycles auto)")
+    timing = _timing(model, t_end, cycles, settle, window, auto)
     metrics = RattleSettings(ARCT_DEFAULT if arct is None else arct,
                              V_MIN_DEFAULT if v_min is None else v_min,
                              F_MIN_DEFAULT if f_min is None else f_min)
     solver_full = solver_settings(solver)
     loads = tuple(phase_values)
-    grid = list(itertools.product(speed_list or (None,),
+    grid = list(itertools.product(builds, speed_list or (None,),
                                   *[phase_values[k] for k in loads]))
     cases = []
-    for index, (speed, *degs) in enumerate(grid):
+    variants: dict = {}
+    for index, ((build, varied), speed, *degs) in enumerate(grid):
         pairs = tuple(zip(loads, (float(d) for d in degs)))
-        variant = case_model(model, pairs, speed)
+        if varied not in variants:   # checked once per build, as the reader checks a file
+            try:
+                variants[varied] = vary_model(model, varied)
+            except EngineModelError as exc:
+                which = "" if build is None else f" (build {build} of --samples {samples})"
+                raise SweepError(f"{path}: {getattr(exc, 'detail', exc)}: refused in --vary "
+                                 f"{', '.join(f'{k}={v:.6g}' for k, v in varied)}"
+                                 f"{which}") from None
+        variant = case_model(variants[varied], pairs, speed)
         if timing["mode"] == "cycles":
             cycle = ENGINE_CYCLE / abs(variant.drives[0].speed)
-            c_end = (timing["settle"] + timing["cycles"]) * cycle
+            measured = timing["max_cycles"] if auto else timing["cycles"]
+            c_end = (timing["settle"] + measured) * cycle
             c_win = (timing["settle"] * cycle, c_end)
         else:
             c_end, c_win = timing["t_end"], tuple(timing["window"])
         files = model_files(variant)
         cid = case_id(model.sha256, files, pairs, speed, c_end, solver_full, __version__,
-                      c_win[0] if solver_full["record"] == "window" else None)
+                      c_win[0] if solver_full["record"] == "window" else None, varied, auto)
         cases.append(Case(index, pairs, speed, float(c_end), (float(c_win[0]), float(c_win[1])),
-                          files, cid))
+                          files, cid, varied, build))
     ids = [c.case_id for c in cases]
     if len(set(ids)) != len(ids):
-        raise SweepError("the grid repeats a case (same phases and speed twice)")
+        raise SweepError("the grid repeats a case (same parameters twice)")
     return SweepPlan(str(absolute(path)), os.path.realpath(path), model.name, model.sha256,
                      model.referenced_files, model.mesh_names, loads, phase_values, speed_list,
                      timing, solver_full, metrics, bool(allow_outside), tuple(cases),
-                     __version__)
+                     __version__, shown, None if samples is None else int(samples),
+                     None if seed is None else int(seed))

@@ -42,6 +42,28 @@ def _number(value) -> float:
     return float("nan") if value is None else float(value)
 
 
+def cycle_statistics(per_cycle: dict | None, meshes) -> dict:
+    """Summary columns of the per-cycle impulses: ``cycles`` (how many were measured), and
+    for each mesh and the total the mean, standard deviation and 95 % interval (N s;
+    engine_model.confidence.interval; NaN with fewer than 2 cycles), and the total's
+    values per cycle (``impulse_total_cycles``, ';'-joined, as the case file stores them)."""
+    from ..confidence import interval
+    row = {"cycles": 0 if per_cycle is None else len(per_cycle["total"])}
+    for name in list(meshes) + ["total"]:
+        values = None if per_cycle is None else per_cycle[name]
+        stats = (np.nan,) * 4
+        if values is not None and len(values) >= 2:
+            iv = interval(values)
+            stats = (iv.mean, iv.sd, iv.low, iv.high)
+        elif values:
+            stats = (values[0], np.nan, np.nan, np.nan)
+        for suffix, value in zip(("mean", "sd", "ci_low", "ci_high"), stats):
+            row[f"impulse_{name}_{suffix}"] = float(value)
+    row["impulse_total_cycles"] = ("" if per_cycle is None else
+                                   ";".join(repr(float(v)) for v in per_cycle["total"]))
+    return row
+
+
 class Store:
     """DIR of one sweep plan, locked for this process while it is open."""
 
@@ -133,12 +155,16 @@ class Store:
                    file=str(path.relative_to(self.out)))
         stored = meta.get("metrics")
         settings = self.plan.metric_settings()
-        if stored is None or stored.get("settings") != settings:
+        if stored is None or stored.get("settings") != settings or "per_cycle" not in stored:
             run = load_run(path)
             if run.status != 0:
                 row.update(status="failed", message=" ".join(run.message.split()))
                 return row
-            stored = case_metrics(run, settings, case.window)
+            if self.plan.timing.get("cycles") == "auto":
+                return None     # its file keeps the last cycle only: computed again
+            cycles = self.plan.timing.get("cycles")
+            stored = case_metrics(run, settings, case.window,
+                                  cycles if isinstance(cycles, float) else None)
         if "error" in stored:
             row.update(status="error", message=stored["error"])
             return row
@@ -146,6 +172,9 @@ class Store:
             row[f"impulse_{mesh}"] = stored["impulse"][mesh]
             row[f"impacts_{mesh}"] = stored["counts"][mesh]
         row["impulse_total"] = stored["impulse"]["total"]
+        row.update(cycle_statistics(stored["per_cycle"], self.plan.mesh_names))
+        if "window" in stored:      # cycles="auto": the cycles it took
+            row.update(t_end=stored["window"][1], window_end=stored["window"][1])
         row.update(status="ok", message="")
         return row
 
@@ -158,6 +187,10 @@ class Store:
 
     def _base_row(self, case: Case) -> dict:
         row = dict(case_id=case.case_id)
+        if self.plan.samples is not None:
+            row["build"] = case.build
+        for key, value in case.vary:
+            row[f"vary_{key}"] = value
         for load, deg in case.phases:
             row[f"phase_{load}"] = deg
         if case.speed_rpm is not None:
@@ -168,6 +201,7 @@ class Store:
         row["impulse_total"] = np.nan
         for mesh in self.plan.mesh_names:
             row[f"impacts_{mesh}"] = -1
+        row.update(cycle_statistics(None, self.plan.mesh_names))
         row.update(status="", message="", wall_time=np.nan, attempts=0, file="")
         return row
 
@@ -204,6 +238,9 @@ class Store:
         df = pd.DataFrame(rows, columns=columns)
         for mesh in self.plan.mesh_names:
             df[f"impacts_{mesh}"] = df[f"impacts_{mesh}"].astype("int64")
+        df["cycles"] = df["cycles"].astype("int64")
+        if "build" in df:
+            df["build"] = df["build"].astype("int64")
         df["attempts"] = df["attempts"].astype("int64")
         df.attrs["engine_model.sweep"] = self.manifest()
         return df

@@ -24,6 +24,8 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import EngineModelError
 from .casefile import seal
 from .plan import SweepError, case_model, model_files, one_line
@@ -178,7 +180,8 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
             raise SweepError(f"worker runs engine_model {__version__}, the sweep "
                              f"{job['version']}")
         model = case_model(base_model(job["model_file"], job["allow_outside"]),
-                           tuple(map(tuple, job["phases"])), job["speed_rpm"])
+                           tuple(map(tuple, job["phases"])), job["speed_rpm"],
+                           tuple(map(tuple, job.get("vary", ()))))
         check_inputs(model, job)
         _injected_faults(job)
         startup = warm_up(model, job["solver"], notify)
@@ -188,21 +191,28 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
         options = dict(job["solver"])
         if limit is not None:   # what is left of the case's time after reading the model
             options["time_limit"] = max(limit - (time.perf_counter() - wall), 1e-3)
-        run = simulate(model, job["t_end"], window=tuple(job["window"]), check=False,
-                       **options)
+        auto = job.get("auto")
+        if auto:
+            run, per_cycle = simulate_auto(model, job, options, simulate)
+        else:
+            run = simulate(model, job["t_end"], window=tuple(job["window"]), check=False,
+                           **options)
+            per_cycle = None
         if limit is not None and run.status != 0 and run.message.startswith("time limit of"):
             record.update(status="timeout", message=timeout_message(
                 limit, f"stopped at t = {float(run.t[-1]):.6g} s of {job['t_end']:g} s"))
             return record
         case_meta = dict(case_id=job["case_id"], phases=dict(job["phases"]),
-                         speed_rpm=job["speed_rpm"], t_end=job["t_end"],
+                         vary=dict(map(tuple, job.get("vary", ()))), build=job.get("build"),
+                         speed_rpm=job["speed_rpm"], t_end=float(run.t[-1]),
                          window=list(job["window"]), attempt=job["attempt"],
                          wall_time=time.perf_counter() - wall, solver=job["solver"],
                          inputs=dict(model=[job["model_file"], job["model_real"],
                                             job["model_sha256"]],
                                      files=[list(f) for f in job["files"]]))
         if run.status == 0 and job.get("metrics") is not None:
-            case_meta["metrics"] = case_metrics(run, job["metrics"], job["window"])
+            case_meta["metrics"] = (per_cycle if per_cycle is not None else case_metrics(
+                run, job["metrics"], job["window"], job.get("cycles")))
         run = dataclasses.replace(run, meta={**run.meta, "sweep_case": case_meta})
         # as the file stores it (JSON): the driver need not open the file to read it back
         record["case_meta"] = json.loads(json.dumps(case_meta))
@@ -223,16 +233,66 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
     return record
 
 
-def case_metrics(run, settings: dict, window) -> dict:
-    """The impact impulse (N s) and counted impacts of every mesh over the case's window, with
-    the settings (arct, v_min, f_min) that made them; or the error that stopped them."""
+def cycle_windows(window, cycles) -> list[tuple[float, float]]:
+    """The measured window cut into ``cycles`` equal engine cycles (one when None: a t_end
+    sweep's window counts as one cycle)."""
+    t0, t1 = float(window[0]), float(window[1])
+    n = max(int(round(cycles)), 1) if cycles else 1
+    edges = np.linspace(t0, t1, n + 1)
+    edges[-1] = t1
+    return list(zip(edges[:-1].tolist(), edges[1:].tolist()))
+
+
+def case_metrics(run, settings: dict, window, cycles=None) -> dict:
+    """The impact impulse (N s) and counted impacts of every mesh over the case's window, and
+    the impulse of every mesh (and the total) per measured cycle (``per_cycle``), with the
+    settings (arct, v_min, f_min) that made them; or the error that stopped them."""
     from ..rattle import impact_impulse
     try:
         result = impact_impulse(run, window=tuple(window), **settings)
+        parts = [impact_impulse(run, window=w, **settings).values
+                 for w in cycle_windows(window, cycles)]
     except EngineModelError as exc:
         return dict(settings=dict(settings), error="metrics: " + one_line(exc))
     return dict(settings=dict(settings), impulse={k: float(v) for k, v in result.values.items()},
-                counts={k: int(v) for k, v in result.counts.items()})
+                counts={k: int(v) for k, v in result.counts.items()},
+                per_cycle={k: [float(p[k]) for p in parts] for k in result.values})
+
+
+def simulate_auto(model, job: dict, options: dict, simulate):
+    """``cycles="auto"``: the settling and MIN_CYCLES cycles, then one cycle at a time,
+    each continued from the final state of the one before (nothing recomputed), until
+    confidence.enough_cycles says the total's interval is narrow enough (or max_cycles).
+    Returns the last block's Run (what the case file keeps) and the metrics of every
+    measured cycle (``cycles_run``: how many it took)."""
+    from ..confidence import MIN_CYCLES, enough_cycles
+    auto, settings = job["auto"], job["metrics"]
+    t_first, t_last = (float(t) for t in job["window"])
+    cycle = (t_last - t_first) / auto["max_cycles"]
+    n = min(MIN_CYCLES, auto["max_cycles"])
+    run = simulate(model, t_first + n * cycle, window=(t_first, t_first + n * cycle),
+                   check=False, **options)
+    if run.status != 0:
+        return run, None
+    metrics = case_metrics(run, settings, (t_first, t_first + n * cycle), n)
+    while "error" not in metrics and not enough_cycles(
+            metrics["per_cycle"]["total"], auto["ci"], auto["max_cycles"]):
+        start, end = float(run.t[-1]), t_first + (n + 1) * cycle
+        run = simulate(model, end, t_start=start, initial=run, window=(start, end),
+                       check=False, **options)
+        if run.status != 0:
+            return run, None
+        block = case_metrics(run, settings, (start, end), 1)
+        if "error" in block:
+            return run, block
+        n += 1
+        for key in ("impulse", "counts"):
+            metrics[key] = {k: metrics[key][k] + block[key][k] for k in metrics[key]}
+        for k, values in metrics["per_cycle"].items():
+            values.extend(block["per_cycle"][k])
+    metrics["cycles_run"] = n
+    metrics["window"] = [t_first, t_first + n * cycle]
+    return run, metrics
 
 
 # --- the local worker process --------------------------------------------------------------
