@@ -496,13 +496,14 @@ class GearTrain:
         if name not in names:
             raise NameLookupError("link", name, names)
         what = f"link '{name}'"
-        rules = {"mass": ("kg", 0.0, True), "izz": ("kg m^2", 0.0, False)}
+        # as the reader names them: <mass value=...>, <inertia izz=...>
+        rules = {"mass": ("value", "kg", 0.0, True), "izz": ("izz", "kg m^2", 0.0, False)}
         link = links[names.index(name)]
         values = {}
         for key, value in changes.items():
             if key not in rules:
                 raise unknown_attribute(what, key, rules)
-            values[key] = check_number(what, key, value, *rules[key])
+            values[key] = check_number(what, *rules[key][:1], value, *rules[key][1:])
         if link.mass == 0.0:
             raise ModelError(f"{what}: has no <inertial> to change")
         inertia = link.inertia[:5] + (values.pop("izz", link.inertia[5]),)

@@ -5,6 +5,15 @@ Built on engine_model.sweep (resumable, local workers or a Dask cluster). The ra
 each phase's total impact impulse over the speeds, as the thesis' Fig. 4.7 does; the verdict
 also says whether ranking each speed on its own (each speed's impulses divided by their
 mean) picks the same best and worst phases, since high speeds dominate a plain sum.
+
+Confidence: each case stores its impact impulse per measured engine cycle. A phase's sample
+is its per-cycle total summed over the speeds (cycle i of every speed; with ``cycles="auto"``
+the speeds' counts differ and the sample has as many cycles as the shortest), ranked with
+95 % intervals by engine_model.confidence.rank: a phase "cannot be told apart" from the best
+when Welch's interval for the difference of their means contains 0. With ``vary`` given as
+distributions (``samples`` builds), the verdict also gives the share of builds in which each
+phase is the quietest (confidence.share_best), the answer to "is the best phase still best
+across the tolerances?".
 """
 from __future__ import annotations
 
@@ -29,6 +38,8 @@ class StudyResult:
     spread: float                    # worst / best summed impulse
     verdict: str
     files: list[Path]
+    ranking: list = ()               # confidence.Ranked per phase (per-cycle sums), best first
+    share_best: dict | None = None   # phase -> share of the sampled builds it is best in
 
 
 def _ranking(values: dict[float, float], count: int) -> tuple[list[float], list[float]]:
@@ -36,11 +47,78 @@ def _ranking(values: dict[float, float], count: int) -> tuple[list[float], list[
     return order[:count], order[::-1][:count]
 
 
-def fip_phasing(model, speeds, phases, *, out, load: str = "fip", cycles: float = 1,
+def cycle_samples(ok, column: str) -> dict:
+    """Phase -> its per-cycle total impulse summed over the speeds (N s per cycle), cycle i
+    of every speed added (as many cycles as the speed with the fewest)."""
+    out = {}
+    for phase, group in ok.groupby(column):
+        rows = [np.array([float(v) for v in str(text).split(";") if v], float)
+                for text in group["impulse_total_cycles"]]
+        n = min(len(r) for r in rows) if rows else 0
+        if n:
+            out[float(phase)] = np.sum([r[:n] for r in rows], axis=0)
+    return out
+
+
+def confidence_lines(samples: dict, unit: str = "N s per cycle") -> tuple[list, list[str]]:
+    """The ranking of the phases with their 95 % intervals and which of them cannot be told
+    apart from the best (confidence.rank), as verdict lines; no ranking below 2 cycles."""
+    from .confidence import rank
+    n = min((len(v) for v in samples.values()), default=0)
+    if n < 2:
+        return [], ["confidence: one measured cycle per case gives no interval; measure "
+                    "several (--cycles N, N >= 3, or --cycles auto)"]
+    ranked = rank(samples)
+    lines = [f"ranking with 95 % intervals ({unit}, summed over speeds, {n} cycle(s) at "
+             f"least):"]
+    for i, r in enumerate(ranked):
+        mark = ("best" if i == 0 else "louder than the best" if r.distinct_from_best
+                else "cannot be told apart from the best")
+        lines.append(f"  {r.label:6g} deg  {r.interval.mean:10.5g} +- "
+                     f"{r.interval.half_width:.3g} (n = {r.interval.n})  {mark}")
+    tied = [r.label for r in ranked if not r.distinct_from_best]
+    apart = [r.label for r in ranked if r.distinct_from_best]
+    lines.append(f"at 95 % confidence the phases {', '.join(f'{p:g}' for p in tied)} deg "
+                 f"cannot be told apart (Welch's interval of their difference from the best "
+                 f"contains 0)" if len(tied) > 1 else
+                 f"at 95 % confidence the best phase {tied[0]:g} deg is told apart from every "
+                 f"other")
+    if apart:
+        lines.append(f"told apart from the best (louder): {', '.join(f'{p:g}' for p in apart)}"
+                     f" deg")
+    return ranked, lines
+
+
+def build_lines(ok, column: str) -> tuple[dict | None, list[str]]:
+    """Over sampled builds: the share of builds in which each phase is the quietest (total
+    impulse summed over speeds), as verdict lines."""
+    from .confidence import share_best
+    if "build" not in ok.columns:
+        return None, []
+    builds = [group.groupby(column)["impulse_total"].sum().to_dict()
+              for _, group in ok.groupby("build")]
+    shares = share_best(builds)
+    varied = [c.removeprefix("vary_") for c in ok.columns if c.startswith("vary_")]
+    lines = [f"tolerance study: {len(builds)} sampled builds ({', '.join(varied)}); share of "
+             f"builds in which each phase is the quietest:"]
+    lines += [f"  {p:6g} deg  {share:6.1%}" for p, share in shares.items()]
+    first = next(iter(shares), None)
+    if first is not None:
+        lines.append(f"the best phase is {first:g} deg in {shares[first]:.0%} of the builds"
+                     + ("" if shares[first] == 1.0 else
+                        f"; {len(shares) - 1} other phase(s) are best in the rest"))
+    return shares, lines
+
+
+def fip_phasing(model, speeds, phases, *, out, load: str = "fip", cycles: float | str = 1,
                 settle: float = 1, workers: int | None = None, scheduler: str | None = None,
                 solver: dict | None = None, progress: bool | None = None,
-                allow_outside: bool = False) -> StudyResult:
-    """Run (or resume) the study into ``out`` and write its charts and verdict."""
+                allow_outside: bool = False, vary: dict | None = None,
+                samples: int | None = None, seed: int | None = None, ci: float | None = None,
+                max_cycles: int | None = None) -> StudyResult:
+    """Run (or resume) the study into ``out`` and write its charts and verdict. ``cycles``
+    may be "auto" (with ``ci``, ``max_cycles``); ``vary``, ``samples``, ``seed`` as for
+    engine_model.sweep (a tolerance study with distributions)."""
     from .loader import load_model
     from .sweep import sweep
     path = Path(model)
@@ -52,7 +130,8 @@ def fip_phasing(model, speeds, phases, *, out, load: str = "fip", cycles: float 
     out = Path(out)
     df = sweep(path, phases={load: list(phases)}, speeds=list(speeds), cycles=cycles,
                settle=settle, out=out, workers=workers, scheduler=scheduler, solver=solver,
-               progress=progress, allow_outside=allow_outside)
+               progress=progress, allow_outside=allow_outside, vary=vary, samples=samples,
+               seed=seed, ci=ci, max_cycles=max_cycles)
     column = f"phase_{load}"
     ok = df[df["status"] == "ok"]
     missing = len(df) - len(ok)
@@ -68,14 +147,23 @@ def fip_phasing(model, speeds, phases, *, out, load: str = "fip", cycles: float 
     best_n, worst_n = _ranking(normalised, count)
     low = by_phase[best[0]]
     spread = float(by_phase[worst[0]] / low) if low > 0 else float("inf")
-    files = write_charts(ok, column, out / "plots", by_phase, normalised)
+    if "build" in ok.columns:    # per build: the builds' scatter is the sample
+        samples_by_phase = {float(p): g.groupby("build")["impulse_total"].sum().to_numpy()
+                            for p, g in ok.groupby(column)}
+        ranked, conf = confidence_lines(samples_by_phase, "N s over the run, across builds")
+    else:
+        ranked, conf = confidence_lines(cycle_samples(ok, column))
+    shares, tolerance = build_lines(ok, column)
+    files = write_charts(ok, column, out / "plots", by_phase, normalised, ranked)
     manifest = df.attrs.get("engine_model.sweep", {})
     metrics = manifest.get("metrics", {})
     lines = [
         f"FIP phasing study of {manifest.get('model_name', path.stem)} ({path})",
         f"speeds {min(speeds):g} .. {max(speeds):g} rpm ({len(set(speeds))}), phases of load "
         f"'{load}' {min(phases):g} .. {max(phases):g} deg ({len(set(phases))}); {settle:g} "
-        f"settling + {cycles:g} measured engine cycle(s)",
+        f"settling + {cycles if cycles == 'auto' else f'{cycles:g}'} measured engine "
+        f"cycle(s)" + (f" ({int(ok['cycles'].min())} .. {int(ok['cycles'].max())} taken)"
+                       if cycles == "auto" else ""),
         "impact impulse: ARCT {arct} s, v_min {v_min} m/s, f_min {f_min} N".format(**{
             k: metrics.get(k, "?") for k in ("arct", "v_min", "f_min")}),
         f"cases: {len(ok)} ok" + (f", {missing} not ok (see summary.csv)" if missing else ""),
@@ -98,15 +186,19 @@ def fip_phasing(model, speeds, phases, *, out, load: str = "fip", cycles: float 
          f"ranking each speed on its own picks best {', '.join(f'{p:g}' for p in best_n)}, "
          f"worst {', '.join(f'{p:g}' for p in worst_n)} deg (high speeds dominate the sum)"),
         f"for comparison, {THESIS}",
-    ]
+        "",
+    ] + conf + ([""] + tolerance if tolerance else [])
     verdict = "\n".join(lines) + "\n"
     from .atomic import write_text
     write_text(out / "verdict.txt", verdict)
-    return StudyResult(df, by_phase, normalised, best, worst, spread, verdict, files)
+    return StudyResult(df, by_phase, normalised, best, worst, spread, verdict, files, ranked,
+                       shares)
 
 
-def write_charts(ok, column: str, out: Path, by_phase: dict, normalised: dict) -> list[Path]:
-    """Per-speed bars, the sum and the normalised mean over speeds, and the heat map."""
+def write_charts(ok, column: str, out: Path, by_phase: dict, normalised: dict,
+                 ranked=()) -> list[Path]:
+    """Per-speed bars (with their 95 % intervals), the sum and the normalised mean over
+    speeds, the ranking's per-cycle means with intervals, and the heat map."""
     from .plots import pyplot, save_figure
     from .sweep_plots import speed_phase_map
     plt = pyplot()
@@ -118,10 +210,15 @@ def write_charts(ok, column: str, out: Path, by_phase: dict, normalised: dict) -
     rows = int(np.ceil(len(speeds) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.3 * rows + 0.6), squeeze=False,
                              sharex=True)
+    half = ok["cycles"] * 0.5 * (ok["impulse_total_ci_high"] - ok["impulse_total_ci_low"])
     for ax, speed in zip(axes.flat, speeds):
-        part = ok[ok["speed_rpm"] == speed].set_index(column)["impulse_total"]
+        here = ok["speed_rpm"] == speed
+        part = ok[here].groupby(column)["impulse_total"].mean()     # (over builds)
+        err_by = half[here].groupby(ok[here][column]).mean()
         values = [part.get(p, np.nan) for p in phases]
-        ax.bar(range(len(phases)), values, color="tab:blue")
+        err = np.array([err_by.get(p, np.nan) for p in phases], float)
+        ax.bar(range(len(phases)), values, color="tab:blue",
+               yerr=err if np.isfinite(err).any() else None, capsize=2, ecolor="k")
         ax.set_title(f"{speed:g} rpm", fontsize=9)
         ax.set_xticks(range(len(phases)), [f"{p:g}" for p in phases], fontsize=7, rotation=90)
     for ax in list(axes.flat)[len(speeds):]:
@@ -137,6 +234,13 @@ def write_charts(ok, column: str, out: Path, by_phase: dict, normalised: dict) -
     a1.set_title(f"summed over {len(speeds)} speeds (thesis Fig. 4.7)", fontsize=10)
     a1.set_ylabel("total impact impulse (N s)")
     rel = np.array([normalised[p] for p in phases])
+    if ranked:      # the ranking's means and 95 % intervals instead of plain sums
+        by = {r.label: r.interval for r in ranked}
+        a1.cla()
+        a1.bar(range(len(phases)), [by[p].mean for p in phases], color=colors,
+               yerr=[by[p].half_width for p in phases], capsize=3, ecolor="k")
+        a1.set_title("summed over speeds: mean and 95 % interval", fontsize=10)
+        a1.set_ylabel("total impact impulse (N s)")
     a2.bar(range(len(phases)), rel, color="tab:purple")
     a2.axhline(1.0, color="k", lw=0.8)
     a2.set_title("mean over speeds of impulse / that speed's mean", fontsize=10)
@@ -147,8 +251,9 @@ def write_charts(ok, column: str, out: Path, by_phase: dict, normalised: dict) -
     written.append(save_figure(fig, out / "impulse_vs_phase.png"))
 
     grid = np.full((len(speeds), len(phases)), np.nan)
-    for _, row in ok.iterrows():
-        grid[speeds.index(row["speed_rpm"]), phases.index(row[column])] = row["impulse_total"]
+    for (speed, phase), value in ok.groupby(["speed_rpm", column])["impulse_total"].mean(
+            ).items():
+        grid[speeds.index(speed), phases.index(phase)] = value
     written.append(speed_phase_map(grid, speeds, [f"{p:g}" for p in phases], "FIP phase (deg)",
                                    out / "impulse_speed_phase.png", dpi=110))
     return written

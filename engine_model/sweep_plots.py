@@ -73,15 +73,22 @@ def plot_sweep(directory: str | Path, out_dir: str | Path | None = None,
     if ok.empty:
         raise EngineModelError(f"{directory}: no finished case to plot "
                                f"({len(df)} cases, none with status ok)")
-    phase_cols = [c for c in df.columns if c.startswith("phase_")]
+    phase_cols = [c for c in df.columns if c.startswith(("vary_", "phase_"))]
+    # each case's window total n x mean has the half width n x h of its interval (95 %);
+    # sums over speeds add them in quadrature (independent runs)
+    ok["half2"] = (ok["cycles"] * 0.5 * (ok["impulse_total_ci_high"]
+                                         - ok["impulse_total_ci_low"])) ** 2
     speeds = sorted(ok["speed_rpm"].unique()) if "speed_rpm" in ok.columns else []
     note = _settings_line(manifest, df)
     written = []
     keys, labels = _groups(ok, phase_cols)
     if keys is not None:
-        xlabel = " / ".join(c.removeprefix("phase_") for c in phase_cols) + " phase (deg)"
+        xlabel = " / ".join(c.removeprefix("phase_").removeprefix("vary_")
+                            for c in phase_cols) + (" phase (deg)" if all(
+                                c.startswith("phase_") for c in phase_cols) else "")
         merged = ok.groupby(phase_cols, sort=True)[
-            [f"impulse_{m}" for m in meshes] + ["impulse_total"]].sum().reset_index()
+            [f"impulse_{m}" for m in meshes] + ["impulse_total", "half2"]].sum(
+                min_count=1).reset_index()
         over = f", summed over {len(speeds)} speeds" if len(speeds) > 1 else ""
     else:   # speeds only
         xlabel = "engine speed (rpm)"
@@ -94,10 +101,14 @@ def plot_sweep(directory: str | Path, out_dir: str | Path | None = None,
     fig, ax = plt.subplots(figsize=(max(6.0, 0.45 * len(x) + 2), 4.2))
     colors = np.where(total == total.min(), "tab:green",
                       np.where(total == total.max(), "tab:red", "tab:blue"))
-    ax.bar(x, total, color=colors, width=0.7)
+    half = np.sqrt(merged["half2"].to_numpy(float))
+    ax.bar(x, total, color=colors, width=0.7,
+           yerr=half if np.isfinite(half).any() else None, capsize=3, ecolor="k")
     ax.set_xticks(x, labels, rotation=90 if len(x) > 12 else 0)
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("total impact impulse (N s)")
+    ax.set_ylabel("total impact impulse (N s)" + ("; bars: 95 % interval over the measured "
+                                                   "cycles" if np.isfinite(half).any() else ""),
+                  fontsize=8)
     ax.set_title(f"{manifest.get('model_name', '')}: total impact impulse{over}\n{note}",
                  fontsize=9)
     ax.grid(axis="y", alpha=0.3)

@@ -196,7 +196,17 @@ def study() -> None:
 @click.option("--phases", default="0:96:12", show_default=True,
               help="FIP phases START:STOP:STEP (deg).")
 @click.option("--load", default="fip", show_default=True, help="The FIP load's name.")
-@click.option("--cycles", type=float, default=1, show_default=True, help="Measured cycles.")
+@click.option("--cycles", default="1", show_default=True, metavar="N|auto",
+              help="Measured cycles, or auto (until the interval is within --ci).")
+@click.option("--ci", type=float, default=None,
+              help="With --cycles auto: interval half width / mean [default: 0.05].")
+@click.option("--max-cycles", type=int, default=None,
+              help="With --cycles auto: measured cycles at most [default: 30].")
+@click.option("--vary", "varies", multiple=True, metavar="NAME.ATTR=SPEC",
+              help="Varied attributes as for sweep; distributions (normal(MEAN,SD), "
+                   "uniform(LO,HI)) with --samples and --seed make a tolerance study.")
+@click.option("--samples", type=int, default=None, help="Sampled builds.")
+@click.option("--seed", type=int, default=None, help="Seed of the draws.")
 @click.option("--settle", type=float, default=1, show_default=True, help="Settling cycles.")
 @click.option("-o", "--out", type=click.Path(file_okay=False), required=True)
 @click.option("--workers", type=int, default=None, help="Local worker processes.")
@@ -208,19 +218,24 @@ def study() -> None:
 @click.option("--rtol", type=float, default=None)
 @click.option("--progress/--no-progress", default=None)
 @click.option("--allow-outside", is_flag=True)
-def fip_phasing(model, speeds, phases, load, cycles, settle, out, workers, scheduler, backend,
-                record, rtol, progress, allow_outside) -> None:
+def fip_phasing(model, speeds, phases, load, cycles, ci, max_cycles, varies, samples, seed,
+                settle, out, workers, scheduler, backend, record, rtol, progress,
+                allow_outside) -> None:
     """Speeds x FIP phases of MODEL, rated by total impact impulse: summary, charts
-    (per speed, summed and normalised over speeds, heat map) and a verdict."""
+    (per speed, summed and normalised over speeds, heat map) and a verdict with the 95 %
+    intervals (which phases cannot be told apart) and, with --vary distributions, the
+    share of sampled builds in which each phase is best."""
     from ..study import fip_phasing as run_study
     from ..sweep import parse_values
+    from ..sweep.plan import parse_cycles
     solver = {k: v for k, v in dict(backend=backend, record=record,
                                     rtol=rtol).items() if v is not None}
     started = time.perf_counter()
     result = run_study(model, parse_values(speeds, "--speeds"), parse_values(phases, "--phases"),
-                       out=out, load=load, cycles=cycles, settle=settle, workers=workers,
-                       scheduler=scheduler, solver=solver, progress=progress,
-                       allow_outside=allow_outside)
+                       out=out, load=load, cycles=parse_cycles(cycles), settle=settle,
+                       workers=workers, scheduler=scheduler, solver=solver, progress=progress,
+                       allow_outside=allow_outside, vary=vary_option(varies),
+                       samples=samples, seed=seed, ci=ci, max_cycles=max_cycles)
     click.echo(result.verdict, nl=False)
     click.echo(f"{len(result.summary)} cases in {time.perf_counter() - started:.1f} s; wrote "
                f"{Path(out) / 'verdict.txt'}, summary.parquet and "
