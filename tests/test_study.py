@@ -105,3 +105,80 @@ def test_study_resumes_without_recomputing(study_dir):
     assert result.exit_code == 0
     after = {p.name: p.read_bytes() for p in (out / "cases").glob("*.h5")}
     assert before == after and len(after) == 6
+
+
+# --- confidence in the verdict (issue 16) ----------------------------------------------------
+def test_verdict_says_which_phases_cannot_be_told_apart():
+    """Constructed per-cycle samples: phase 12 is 0.2 % louder than phase 0 with 5 % cycle
+    scatter (Welch's 95 % interval of the difference, about +-0.07, contains 0: cannot be
+    told apart); phase 24 is 50 % louder (told apart). Values from an alternating pattern,
+    so no random draw decides the outcome."""
+    from engine_model.confidence import difference
+    from engine_model.study import confidence_lines
+    base = 1.0 + 0.05 * np.array([1, -1, 0.5, -0.5, 0.8, -0.8, 0.2, -0.2])
+    samples = {0.0: base, 12.0: base[::-1] * 1.002, 24.0: base * 1.5}
+    _, low, high = difference(samples[12.0], samples[0.0])
+    assert low < 0 < high
+    assert difference(samples[24.0], samples[0.0])[1] > 0
+    ranked, lines = confidence_lines(samples)
+    assert [r.label for r in ranked] == [0.0, 12.0, 24.0]
+    assert [r.distinct_from_best for r in ranked] == [False, False, True]
+    assert ("at 95 % confidence the phases 0, 12 deg cannot be told apart (Welch's interval "
+            "of their difference from the best contains 0)") in lines
+    assert "told apart from the best (louder): 24 deg" in lines
+    assert lines[2].split()[:2] == ["12", "deg"] and lines[2].endswith(
+        "cannot be told apart from the best")
+    _, single = confidence_lines({0.0: np.array([1.0]), 12.0: np.array([2.0])})
+    assert single[0].startswith("confidence: one measured cycle per case gives no interval")
+
+
+def test_study_with_measured_cycles_ranks_with_intervals(tmp_path):
+    """Three measured cycles per case: the verdict's ranking is confidence.rank of the
+    per-cycle totals summed over the speeds, as the summary stores them."""
+    from conftest import ModelTree
+    from engine_model.confidence import rank
+    from engine_model.study import cycle_samples
+    tree = ModelTree(tmp_path)
+    model = engine_pair(tree)
+    out = tmp_path / "study3"
+    result = CliRunner().invoke(main, ["study", "fip-phasing", str(model), "--speeds",
+                                       "1200", "--phases", "0:60:30", "--cycles", "3",
+                                       "-o", str(out), "--workers", "1", "--no-progress"])
+    assert result.exit_code == 0, result.output + (result.stderr or "")
+    df = pd.read_csv(out / "summary.csv")
+    assert (df["cycles"] == 3).all()
+    samples = cycle_samples(df, "phase_fip")
+    for r in rank(samples):
+        assert (f"  {r.label:6g} deg  {r.interval.mean:10.5g} +- {r.interval.half_width:.3g} "
+                f"(n = 3)") in result.stdout
+    assert "ranking with 95 % intervals" in result.stdout
+    assert (out / "plots" / "impulse_vs_phase.png").stat().st_size > 10_000
+
+
+def test_tolerance_study_gives_the_share_of_builds_best(tmp_path):
+    """Backlash scattered as normal(150 um, 10 um), 3 builds from seed 5: the verdict gives,
+    for each phase, the share of builds whose speed-summed impulse is the lowest, as
+    confidence.share_best computes it from the summary; the same seed gives the same ids."""
+    from conftest import ModelTree
+    from engine_model.confidence import share_best
+    tree = ModelTree(tmp_path)
+    model = engine_pair(tree)
+    args = ["study", "fip-phasing", str(model), "--speeds", "1200", "--phases", "0:60:30",
+            "--vary", "crank_fip.backlash=normal(150e-6,10e-6)", "--samples", "3", "--seed",
+            "5", "--workers", "1", "--no-progress"]
+    result = CliRunner().invoke(main, args + ["-o", str(tmp_path / "tol")])
+    assert result.exit_code == 0, result.output + (result.stderr or "")
+    df = pd.read_csv(tmp_path / "tol" / "summary.csv")
+    assert len(df) == 9 and sorted(df["build"].unique()) == [0, 1, 2]
+    draws = np.random.default_rng(5).normal(150e-6, 10e-6, 3)
+    for build, value in enumerate(draws):
+        assert (df[df["build"] == build]["vary_crank_fip.backlash"] == value).all()
+    builds = [g.groupby("phase_fip")["impulse_total"].sum().to_dict()
+              for _, g in df.groupby("build")]
+    shares = share_best(builds)
+    assert "tolerance study: 3 sampled builds (crank_fip.backlash)" in result.stdout
+    for phase, share in shares.items():
+        assert f"  {phase:6g} deg  {share:6.1%}" in result.stdout
+    again = CliRunner().invoke(main, args + ["-o", str(tmp_path / "tol2")])
+    assert again.exit_code == 0
+    assert list(pd.read_csv(tmp_path / "tol2" / "summary.csv")["case_id"]) == list(df["case_id"])
