@@ -31,7 +31,10 @@ SHORT = dict(t_end=0.03, window=(0.005, 0.03))   # impacts of the start-up in th
 
 
 def impulse_columns(df):
-    return [c for c in df.columns if c.startswith("impulse_") or c.startswith("impacts_")]
+    """The numeric metric columns (the per-cycle statistics are NaN with one cycle; the
+    per-cycle values' text column is compared as text)."""
+    return [c for c in df.columns if (c.startswith("impulse_") or c.startswith("impacts_"))
+            and c != "impulse_total_cycles"]
 
 
 def sha(path: Path) -> str:
@@ -185,8 +188,9 @@ def test_dask_cluster_gives_the_same_summary(local_sweep, tmp_path):
         df = sweep(IDLER, phases={"T1": PHASES}, out=tmp_path / "dask",
                    scheduler=cluster.scheduler_address, **SHORT)
     assert list(df["case_id"]) == list(local["case_id"])
-    for col in impulse_columns(df):
-        assert np.array_equal(df[col].to_numpy(), local[col].to_numpy()), col   # bitwise
+    for col in impulse_columns(df):     # bitwise (NaN where a statistic needs 2 cycles)
+        assert np.array_equal(df[col].to_numpy(), local[col].to_numpy(), equal_nan=True), col
+    assert list(df["impulse_total_cycles"]) == list(local["impulse_total_cycles"])
     local_out = local_sweep[0]
     for name in df["file"]:             # the result arrays themselves, bitwise
         a, b = em.load_run(local_out / name), em.load_run(tmp_path / "dask" / name)
