@@ -76,12 +76,7 @@ def sweep(model, phases, speed, t_end, varies, samples, seed, cycles, ci, max_cy
                         parse_values)
     from ..sweep.plan import parse_cycles
     from ..sweep import sweep as run_sweep
-    grid = {}
-    for text in phases:
-        load, values = parse_phase_option(text)
-        if load in grid:
-            raise EngineModelError(f"--phase {load} given twice")
-        grid[load] = values
+    grid = repeated_option(phases, parse_phase_option, "--phase")
     speeds = parse_values(speed, "--speed") if speed is not None else None
     vary = vary_option(varies)
     solver = {k: v for k, v in dict(rtol=rtol, atol=atol, method=method,
@@ -111,16 +106,21 @@ def sweep(model, phases, speed, t_end, varies, samples, seed, cycles, ci, max_cy
                          f"{first['message']}); see {Path(out) / 'summary.csv'}")
 
 
+def repeated_option(texts, parse, flag: str) -> dict:
+    """A repeated ``KEY=SPEC`` option as {KEY: parse(text)[1]}, each key once."""
+    out = {}
+    for text in texts:
+        key, spec = parse(text)
+        if key in out:
+            raise EngineModelError(f"{flag} {key} given twice")
+        out[key] = spec
+    return out
+
+
 def vary_option(texts) -> dict:
     """Repeated ``--vary NAME.ATTR=SPEC`` as {NAME.ATTR: values or Distribution}."""
     from ..sweep.plan import parse_vary_option
-    vary = {}
-    for text in texts:
-        key, spec = parse_vary_option(text)
-        if key in vary:
-            raise EngineModelError(f"--vary {key} given twice")
-        vary[key] = spec
-    return vary
+    return repeated_option(texts, parse_vary_option, "--vary")
 
 
 def summary_table(df) -> str:

@@ -1,7 +1,8 @@
 """Phasing and speed sweeps: many runs of one model, resumable, locally or on a Dask cluster.
 
-A sweep is a grid over the phases (deg) of named loads and over engine speed (rpm, for models
-with one drive). Each case is a new description (``GearTrain.with_load_phase``,
+A sweep is a grid over the phases (deg) of named loads, over engine speed (rpm, for models
+with one drive) and over any numeric attribute of a named element (``vary``: lists, or
+distributions sampled from a seed), and stores each case's impact impulse per measured cycle. Each case is a new description (``GearTrain.with_load_phase``,
 ``with_speed``), simulated in a worker process that reads the model from the same path as
 the driver and checks that every file it reads is the one the driver hashed; the worker
 sends the sealed result back as HDF5 bytes and the driver, the only writer of the output
@@ -11,7 +12,8 @@ package version, so a re-run finds its finished cases (trusting only files whose
 verifies) and computes only the missing ones.
 
 Modules, each with one job (each imports only those above it):
-    plan      grids, cases, case ids (no simulation, no files)
+    variants  varied parameters (NAME.ATTR) and the case's description with them
+    plan      grids, builds drawn from a seed, cases, case ids (no simulation, no files)
     casefile  the case file's record and checksum
     worker    one case: read, check the inputs, simulate within the time limit, rate
     store     the sweep folder: lock, resume, case files, failure records, summary
@@ -25,14 +27,17 @@ from .backends import DaskBackend, LocalBackend, kill_grace, single_threaded_env
 from .casefile import read_case_meta
 from .driver import AllCasesFailed, SweepInterrupted, SweepWarning, sweep
 from .plan import (CASE_FORMAT_VERSION, ENGINE_CYCLE, MANIFEST_FORMAT, MANIFEST_VERSION,
-                   RETRYABLE, SOLVER_KEYS, STATUSES, Case, SweepError, SweepPlan, case_id,
-                   case_model, parse_phase_option, parse_values, plan_sweep)
+                   RETRYABLE, SOLVER_KEYS, STATUSES, Case, Distribution, SweepError, SweepPlan,
+                   case_id, case_model, parse_cycles, parse_phase_option, parse_values,
+                   parse_vary_option, plan_sweep)
 from .store import SUMMARY_METADATA_KEY, Store, read_summary
+from .variants import VARIABLE, VaryError, vary_model
 from .worker import (FAIL_ENV, HANG_ENV, THREAD_ENV, TRACE_ENV, InputsChanged, case_metrics,
                      run_case)
 
 __all__ = ["sweep", "plan_sweep", "read_summary", "read_case_meta", "parse_values",
-           "parse_phase_option", "run_case", "case_metrics", "case_id", "case_model", "Case",
+           "parse_phase_option", "parse_vary_option", "parse_cycles", "vary_model", "VaryError",
+           "VARIABLE", "Distribution", "run_case", "case_metrics", "case_id", "case_model", "Case",
            "SweepPlan", "Store", "LocalBackend", "DaskBackend", "SweepError",
            "SweepInterrupted", "SweepWarning", "AllCasesFailed", "InputsChanged", "kill_grace",
            "single_threaded_environment", "FAIL_ENV", "HANG_ENV", "TRACE_ENV", "THREAD_ENV",

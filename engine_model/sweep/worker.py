@@ -275,8 +275,12 @@ def simulate_auto(model, job: dict, options: dict, simulate):
     if run.status != 0:
         return run, None
     metrics = case_metrics(run, settings, (t_first, t_first + n * cycle), n)
+    started, limit = time.perf_counter(), options.get("time_limit")
     while "error" not in metrics and not enough_cycles(
             metrics["per_cycle"]["total"], auto["ci"], auto["max_cycles"]):
+        if limit is not None:      # the case's time limit covers all its blocks
+            options = {**options, "time_limit": max(limit - (time.perf_counter() - started),
+                                                    1e-3)}
         start, end = float(run.t[-1]), t_first + (n + 1) * cycle
         run = simulate(model, end, t_start=start, initial=run, window=(start, end),
                        check=False, **options)
