@@ -267,6 +267,7 @@ def simulate_auto(model, job: dict, options: dict, simulate):
     measured cycle (``cycles_run``: how many it took)."""
     from ..confidence import MIN_CYCLES, enough_cycles
     auto, settings = job["auto"], job["metrics"]
+    started, limit = time.perf_counter(), options.get("time_limit")
     t_first, t_last = (float(t) for t in job["window"])
     cycle = (t_last - t_first) / auto["max_cycles"]
     n = min(MIN_CYCLES, auto["max_cycles"])
@@ -275,7 +276,6 @@ def simulate_auto(model, job: dict, options: dict, simulate):
     if run.status != 0:
         return run, None
     metrics = case_metrics(run, settings, (t_first, t_first + n * cycle), n)
-    started, limit = time.perf_counter(), options.get("time_limit")
     while "error" not in metrics and not enough_cycles(
             metrics["per_cycle"]["total"], auto["ci"], auto["max_cycles"]):
         if limit is not None:      # the case's time limit covers all its blocks
