@@ -60,7 +60,8 @@ def cycle_samples(ok, column: str) -> dict:
     return out
 
 
-def confidence_lines(samples: dict, unit: str = "N s per cycle") -> tuple[list, list[str]]:
+def confidence_lines(samples: dict, unit: str = "N s per cycle, summed over speeds",
+                     count: str = "cycle(s)") -> tuple[list, list[str]]:
     """The ranking of the phases with their 95 % intervals and which of them cannot be told
     apart from the best (confidence.rank), as verdict lines; no ranking below 2 cycles."""
     from .confidence import rank
@@ -69,8 +70,7 @@ def confidence_lines(samples: dict, unit: str = "N s per cycle") -> tuple[list, 
         return [], ["confidence: one measured cycle per case gives no interval; measure "
                     "several (--cycles N, N >= 3, or --cycles auto)"]
     ranked = rank(samples)
-    lines = [f"ranking with 95 % intervals ({unit}, summed over speeds, {n} cycle(s) at "
-             f"least):"]
+    lines = [f"ranking with 95 % intervals ({unit}; {n} {count} at least):"]
     for i, r in enumerate(ranked):
         mark = ("best" if i == 0 else "louder than the best" if r.distinct_from_best
                 else "cannot be told apart from the best")
@@ -95,18 +95,23 @@ def build_lines(ok, column: str) -> tuple[dict | None, list[str]]:
     from .confidence import share_best
     if "build" not in ok.columns:
         return None, []
-    builds = [group.groupby(column)["impulse_total"].sum().to_dict()
+    builds = [group.groupby(column)["rated"].sum().to_dict()
               for _, group in ok.groupby("build")]
     shares = share_best(builds)
     varied = [c.removeprefix("vary_") for c in ok.columns if c.startswith("vary_")]
     lines = [f"tolerance study: {len(builds)} sampled builds ({', '.join(varied)}); share of "
              f"builds in which each phase is the quietest:"]
     lines += [f"  {p:6g} deg  {share:6.1%}" for p, share in shares.items()]
-    first = next(iter(shares), None)
-    if first is not None:
-        lines.append(f"the best phase is {first:g} deg in {shares[first]:.0%} of the builds"
-                     + ("" if shares[first] == 1.0 else
-                        f"; {len(shares) - 1} other phase(s) are best in the rest"))
+    top = [p for p, share in shares.items() if share == max(shares.values(), default=0)]
+    if len(top) == 1 and shares[top[0]] == 1.0:
+        lines.append(f"the best phase {top[0]:g} deg is best in every sampled build")
+    elif len(top) == 1:
+        lines.append(f"phase {top[0]:g} deg is best in {shares[top[0]]:.0%} of the builds; "
+                     f"the best phase changes with the scatter")
+    elif top:
+        lines.append(f"phases {', '.join(f'{p:g}' for p in top)} deg are each best in "
+                     f"{shares[top[0]]:.0%} of the builds; the best phase changes with the "
+                     f"scatter")
     return shares, lines
 
 
@@ -137,9 +142,12 @@ def fip_phasing(model, speeds, phases, *, out, load: str = "fip", cycles: float 
     missing = len(df) - len(ok)
     if ok.empty:
         raise EngineModelError(f"{out}: no case finished ({len(df)} failed)")
-    by_phase = ok.groupby(column)["impulse_total"].sum().to_dict()
-    means = ok.groupby("speed_rpm")["impulse_total"].transform("mean")
-    scaled = ok.assign(rel=np.where(means > 0, ok["impulse_total"] / means.where(means > 0, 1),
+    # with cycles="auto" the cases measured different numbers of cycles: rate them per cycle
+    metric = "impulse_total_mean" if cycles == "auto" else "impulse_total"
+    ok = ok.assign(rated=ok[metric])
+    by_phase = ok.groupby(column)["rated"].sum().to_dict()
+    means = ok.groupby("speed_rpm")["rated"].transform("mean")
+    scaled = ok.assign(rel=np.where(means > 0, ok["rated"] / means.where(means > 0, 1),
                                     0.0))
     normalised = scaled.groupby(column)["rel"].mean().to_dict()
     count = 2 if len(by_phase) >= 4 else 1
@@ -148,9 +156,10 @@ def fip_phasing(model, speeds, phases, *, out, load: str = "fip", cycles: float 
     low = by_phase[best[0]]
     spread = float(by_phase[worst[0]] / low) if low > 0 else float("inf")
     if "build" in ok.columns:    # per build: the builds' scatter is the sample
-        samples_by_phase = {float(p): g.groupby("build")["impulse_total"].sum().to_numpy()
+        samples_by_phase = {float(p): g.groupby("build")["rated"].sum().to_numpy()
                             for p, g in ok.groupby(column)}
-        ranked, conf = confidence_lines(samples_by_phase, "N s over the run, across builds")
+        ranked, conf = confidence_lines(samples_by_phase, "impulse summed over speeds, "
+                                        "scattered over the builds", "builds")
     else:
         ranked, conf = confidence_lines(cycle_samples(ok, column))
     shares, tolerance = build_lines(ok, column)
@@ -168,7 +177,9 @@ def fip_phasing(model, speeds, phases, *, out, load: str = "fip", cycles: float 
             k: metrics.get(k, "?") for k in ("arct", "v_min", "f_min")}),
         f"cases: {len(ok)} ok" + (f", {missing} not ok (see summary.csv)" if missing else ""),
         "",
-        "total impact impulse summed over speeds (N s), by phase:",
+        "total impact impulse summed over speeds (N s" + (" per measured cycle"
+                                                          if cycles == "auto" else "")
+        + "), by phase:",
     ]
     for phase in sorted(by_phase):
         mark = " <- best" if phase in best else " <- worst" if phase in worst else ""
@@ -210,10 +221,12 @@ def write_charts(ok, column: str, out: Path, by_phase: dict, normalised: dict,
     rows = int(np.ceil(len(speeds) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.3 * rows + 0.6), squeeze=False,
                              sharex=True)
-    half = ok["cycles"] * 0.5 * (ok["impulse_total_ci_high"] - ok["impulse_total_ci_low"])
+    # the rated value is the window total (n x the per-cycle mean) or, with auto, the mean
+    factor = ok["cycles"] if (ok["rated"] == ok["impulse_total"]).all() else 1
+    half = factor * 0.5 * (ok["impulse_total_ci_high"] - ok["impulse_total_ci_low"])
     for ax, speed in zip(axes.flat, speeds):
         here = ok["speed_rpm"] == speed
-        part = ok[here].groupby(column)["impulse_total"].mean()     # (over builds)
+        part = ok[here].groupby(column)["rated"].mean()     # (over builds)
         err_by = half[here].groupby(ok[here][column]).mean()
         values = [part.get(p, np.nan) for p in phases]
         err = np.array([err_by.get(p, np.nan) for p in phases], float)
@@ -251,7 +264,7 @@ def write_charts(ok, column: str, out: Path, by_phase: dict, normalised: dict,
     written.append(save_figure(fig, out / "impulse_vs_phase.png"))
 
     grid = np.full((len(speeds), len(phases)), np.nan)
-    for (speed, phase), value in ok.groupby(["speed_rpm", column])["impulse_total"].mean(
+    for (speed, phase), value in ok.groupby(["speed_rpm", column])["rated"].mean(
             ).items():
         grid[speeds.index(speed), phases.index(phase)] = value
     written.append(speed_phase_map(grid, speeds, [f"{p:g}" for p in phases], "FIP phase (deg)",
