@@ -76,8 +76,12 @@ def plot_sweep(directory: str | Path, out_dir: str | Path | None = None,
     phase_cols = [c for c in df.columns if c.startswith(("vary_", "phase_"))]
     # each case's window total n x mean has the half width n x h of its interval (95 %);
     # sums over speeds add them in quadrature (independent runs)
-    ok["half2"] = (ok["cycles"] * 0.5 * (ok["impulse_total_ci_high"]
-                                         - ok["impulse_total_ci_low"])) ** 2
+    per_cycle = manifest.get("timing", {}).get("cycles") == "auto"
+    if per_cycle:   # the cases measured different numbers of cycles: plot per-cycle means
+        for name in list(meshes) + ["total"]:
+            ok[f"impulse_{name}"] = ok[f"impulse_{name}_mean"]
+    ok["half2"] = ((1 if per_cycle else ok["cycles"]) * 0.5 * (
+        ok["impulse_total_ci_high"] - ok["impulse_total_ci_low"])) ** 2
     speeds = sorted(ok["speed_rpm"].unique()) if "speed_rpm" in ok.columns else []
     note = _settings_line(manifest, df)
     written = []
@@ -176,7 +180,8 @@ def plot_case_forces(directory: Path, ok, meshes, cases, path: Path, note: str =
     metrics = dict(settings or {})
     for row, tag, color in zip(chosen, tags, ("tab:green", "tab:red")):
         run = load_run(directory / row["file"])
-        w0, w1 = float(row["window_start"]), float(row["window_end"])
+        # (a --cycles auto case file keeps its last measured cycle only)
+        w0, w1 = max(float(row["window_start"]), float(run.t[0])), float(row["window_end"])
         t = np.linspace(w0, w1, 20001)
         label = f"{tag}: {_case_label(row, phase_cols)} ({row['impulse_total']:.4g} N s)"
         for ax, mesh in zip(axes[:, 0], meshes):
