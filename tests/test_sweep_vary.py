@@ -232,30 +232,40 @@ def test_continuing_a_run_starts_from_its_final_state(tree):
 
 
 def test_cycles_auto_stops_by_its_rule(tree, tmp_path):
-    """Every case's per-cycle totals satisfy confidence.enough_cycles at the count it
-    stopped, and not one cycle before (unless it stopped at max_cycles or MIN_CYCLES); the
-    summary's interval is confidence.interval of those cycles; the first MIN_CYCLES cycles
-    are the ones a fixed 3-cycle run gives, bit for bit (the same single simulation)."""
+    """The two-gear engine at 1800 rpm without settling: its start-up transient decays over
+    the first cycles, so the interval narrows cycle by cycle (measured: relative half width
+    0.030 after 3 cycles, 0.016 after 4; periodic from then on). With --ci 0.02 the rule
+    stops at a count where enough_cycles holds and did not hold one cycle before. Phase 30
+    (0.25 relative at 3 cycles, still above 0.02 at 8) runs to --max-cycles. The summary's
+    interval is confidence.interval of the stored cycles; the first MIN_CYCLES cycles are a
+    fixed 3-cycle run's, bit for bit (the same single simulation), and the cycle added by
+    continuing from the final state is the 4-cycle run's 4th to 1e-3 (the restart begins a
+    new step-size sequence: states differ by about rtol = 1e-6, the periodic cycle's
+    impulse by far less than 0.1 %)."""
     model = engine_pair(tree)
-    auto = sweep(model, phases={"fip": [0.0, 45.0]}, cycles="auto", settle=1, ci=0.03,
-                 max_cycles=7, out=tmp_path / "auto", workers=1)
-    fixed = sweep(model, phases={"fip": [0.0, 45.0]}, cycles=3, settle=1,
-                  out=tmp_path / "fixed", workers=1)
+    args = dict(phases={"fip": [0.0, 30.0]}, speeds=[1800.0], settle=0, workers=1)
+    auto = sweep(model, cycles="auto", ci=0.02, max_cycles=8, out=tmp_path / "auto", **args)
+    fixed3 = sweep(model, cycles=3, out=tmp_path / "fixed3", **args)
+    fixed4 = sweep(model, cycles=4, out=tmp_path / "fixed4", **args)
     assert (auto["status"] == "ok").all()
-    for (_, row), (_, ref) in zip(auto.iterrows(), fixed.iterrows()):
+    stopped = []
+    for i, row in auto.iterrows():
         values = [float(v) for v in row["impulse_total_cycles"].split(";")]
         n = row["cycles"]
-        assert n == len(values) and MIN_CYCLES <= n <= 7
-        assert enough_cycles(values, 0.03, 7)
-        if MIN_CYCLES < n < 7:
-            assert not enough_cycles(values[:-1], 0.03, 7)
+        assert n == len(values) and MIN_CYCLES <= n <= 8
+        assert enough_cycles(values, 0.02, 8)
+        if n > MIN_CYCLES:
+            assert n == 8 or not enough_cycles(values[:-1], 0.02, 8)
+        stopped.append(n)
         iv = interval(values)
         assert (row["impulse_total_mean"], row["impulse_total_ci_low"],
                 row["impulse_total_ci_high"]) == (iv.mean, iv.low, iv.high)
-        assert values[:3] == [float(v) for v in ref["impulse_total_cycles"].split(";")]
-        cycle = 4 * np.pi / (1200 * np.pi / 30)
-        assert row["window_end"] == pytest.approx((1 + n) * cycle, rel=1e-12)
-    assert auto["cycles"].max() > MIN_CYCLES      # the rule asked for more than the minimum
+        assert values[:3] == [float(v) for v in fixed3.loc[i, "impulse_total_cycles"].split(";")]
+        fourth = float(fixed4.loc[i, "impulse_total_cycles"].split(";")[3])
+        assert values[3] == pytest.approx(fourth, rel=1e-3)
+        cycle = 4 * np.pi / (1800 * np.pi / 30)
+        assert row["window_end"] == pytest.approx(n * cycle, rel=1e-12)
+    assert MIN_CYCLES < stopped[0] < 8 and stopped[1] == 8   # both branches of the rule
 
 
 def test_vary_option_parsing():
