@@ -21,7 +21,8 @@ ATTRIBUTES = {
              "helix_angle"),
     "bearing": ("stiffness", "damping"),
     "mesh": ("name", "gear_a", "gear_b", "stiffness", "damping", "damping_ratio", "backlash",
-             "line_of_action", "line_of_action_back", "law", "stiffness_variation"),
+             "line_of_action", "line_of_action_back", "law", "stiffness_variation",
+             "damping_in_backlash", "flanks"),
     "contact": ("name", "joints", "coefficients", "stiffness", "damping", "backlash",
                 "clearance", "sides", "offset", "law", "cam_joint", "cam_file", "cam_phase",
                 "cam_scale"),
@@ -35,7 +36,9 @@ ATTRIBUTES = {
 }
 # number attributes of a mesh: unit, lower bound, bound excluded
 MESH_NUMBERS = {"stiffness": ("N/m", 0.0, True), "damping": ("N s/m", 0.0, False),
-                "damping_ratio": ("", 0.0, False), "backlash": ("m", 0.0, False)}
+                "damping_ratio": ("", 0.0, False), "backlash": ("m", 0.0, False),
+                "damping_in_backlash": ("N s/m", 0.0, False)}
+MESH_FLANKS: tuple[str, ...] = ("both", "drive", "back")
 IMPLAUSIBLE_BACKLASH = 5e-3   # m; a timing gear's backlash is tens to hundreds of um
 
 
@@ -69,6 +72,15 @@ def check_law(what: str, law) -> str:
     if law not in CONTACT_LAWS:
         raise ModelError(f"{what}: law must be one of {', '.join(CONTACT_LAWS)}, got '{law}'")
     return law
+
+
+def check_flanks(what: str, flanks) -> str:
+    """A mesh's flanks: both (default), drive or back (a one-flank mesh, e.g. a scissor
+    gear's halves: the teeth pass freely on the other flank)."""
+    if flanks not in MESH_FLANKS:
+        raise ModelError(f"{what}: flanks must be one of {', '.join(MESH_FLANKS)}, "
+                         f"got '{flanks}'")
+    return flanks
 
 
 def check_direction(what: str, key: str, vector, raw: str | None = None

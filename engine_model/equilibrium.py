@@ -97,7 +97,8 @@ def static_equilibrium(sys: System, t_start: float = 0.0) -> tuple[np.ndarray, n
     k = kinematics(st, t, x)
     # start: position-implied states, every two-sided element with backlash on a flank
     state = np.where(st.mesh_switching,
-                     contact_state(k.d, k.d_back, st.mesh_half_backlash, st.mesh_two_sided), 1)
+                     contact_state(k.d, k.d_back, st.mesh_half_backlash, st.mesh_two_sided,
+                                   st.mesh_drive_flank), 1)
     state = np.where((state == 0) & st.mesh_two_sided, 1, state).astype(np.int8)
     rhs = RightHandSide(st, state)
     seen = set()
@@ -129,7 +130,9 @@ def static_equilibrium(sys: System, t_start: float = 0.0) -> tuple[np.ndarray, n
         k, F, Q, *_ = rhs.forces(t, x)
         spring = np.where(state != 0, F, 0.0)
         pulls = st.mesh_switching & (state != 0) & (spring * state < 0)
-        closes = st.mesh_switching & (state == 0) & (k.d > st.mesh_half_backlash)
+        onto = np.where(st.mesh_drive_flank | st.mesh_two_sided, 1, -1)   # the flank it can touch
+        closes = st.mesh_switching & (state == 0) & np.where(
+            onto > 0, k.d > st.mesh_half_backlash, k.d_back < -st.mesh_half_backlash)
         if not (pulls.any() or closes.any()):
             scale = max(1.0, np.max(np.abs(F)) * np.max(np.abs(st.mesh_jacobian), initial=0.0),
                         np.max(np.abs(st.load_torque), initial=0.0))
@@ -144,7 +147,7 @@ def static_equilibrium(sys: System, t_start: float = 0.0) -> tuple[np.ndarray, n
         new = state.copy()
         new[pulls & st.mesh_two_sided] *= -1
         new[pulls & ~st.mesh_two_sided] = 0
-        new[closes] = 1
+        new[closes] = onto[closes]
         state = new
     raise EngineModelError("static equilibrium: the contact states do not settle (no element "
                            "assignment balances the mean loads)")

@@ -127,7 +127,7 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
     h_hyst = settings.hysteresis
     half = sys.mesh_half_backlash
     switching = sys.mesh_switching
-    two = sys.mesh_two_sided
+    two, drive_flank = sys.mesh_two_sided, sys.mesh_drive_flank
     if np.any(switching & two & (half <= 2 * h_hyst)):
         from .errors import EngineModelError
         j = int(np.flatnonzero(switching & two & (half <= 2 * h_hyst))[0])
@@ -138,7 +138,8 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
 
     x = sys.initial_state()
     k = kinematics(sys, t_start, x)
-    state = np.where(switching, contact_state(k.d, k.d_back, half, two), 1).astype(np.int8)
+    state = np.where(switching, contact_state(k.d, k.d_back, half, two, drive_flank),
+                     1).astype(np.int8)
     rhs = RightHandSide(sys, state)
     rec = _Recorder(settings.output_rate)
     try:
@@ -187,13 +188,16 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
                            f"'{sys.joint_names[bad]}')")
                 break
             k = kinematics(sys, t_new, x_new)
-            g1, g2 = guards(rhs.state, k.d, k.d_back, half, h_hyst, switching, two)
+            g1, g2 = guards(rhs.state, k.d, k.d_back, half, h_hyst, switching, two,
+                            drive_flank)
             h = t_new - t_old
             hi, lo, s_hi, s_lo = hermite_extremes(k_old.d, k.d, k_old.rate, k.rate, h)
             hib, lob, s_hib, s_lob = hermite_extremes(k_old.d_back, k.d_back, k_old.rate_back,
                                                       k.rate_back, h)
-            e1 = np.maximum(*guards(rhs.state, hi, hib, half, h_hyst, switching, two))
-            e2 = np.maximum(*guards(rhs.state, lo, lob, half, h_hyst, switching, two))
+            e1 = np.maximum(*guards(rhs.state, hi, hib, half, h_hyst, switching, two,
+                                    drive_flank))
+            e2 = np.maximum(*guards(rhs.state, lo, lob, half, h_hyst, switching, two,
+                                    drive_flank))
             suspect = (np.maximum(g1, g2) >= 0) | (np.maximum(e1, e2) > -margin)
             found = None
             if np.any(suspect):
@@ -208,10 +212,11 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
             old = rhs.state.copy()
             rec.add(t_e, x_e, rhs(t_e, x_e), old)
             k = kinematics(sys, t_e, x_e)
-            g1, g2 = guards(old, k.d, k.d_back, half, h_hyst, switching, two)
+            g1, g2 = guards(old, k.d, k.d_back, half, h_hyst, switching, two, drive_flank)
             fired = np.flatnonzero((g1 >= 0) | (g2 >= 0))
             new = old.copy()
-            new[fired] = contact_state(k.d[fired], k.d_back[fired], half[fired], two[fired])
+            new[fired] = contact_state(k.d[fired], k.d_back[fired], half[fired], two[fired],
+                                       drive_flank[fired])
             for j in fired:
                 flank = new[j] if new[j] != 0 else old[j]
                 rate = k.rate_back[j] if flank < 0 else k.rate[j]
@@ -262,9 +267,10 @@ def _locate(sys, rhs, solver, t_old, t_new, suspect, h_hyst, extra):
     fractions = np.unique(np.concatenate([_SAMPLES, inside]))
     times = t_old + (t_new - t_old) * fractions
     xs = dense(times).T                       # (n, nstate)
-    two = sys.mesh_two_sided
+    two, drive_flank = sys.mesh_two_sided, sys.mesh_drive_flank
     kin = kinematics(sys, times, xs)          # (n, nmesh)
-    g1, g2 = guards(rhs.state[None, :], kin.d, kin.d_back, half, h_hyst, switching, two)
+    g1, g2 = guards(rhs.state[None, :], kin.d, kin.d_back, half, h_hyst, switching, two,
+                    drive_flank)
     best = None
     for k, j in enumerate(elements):
         mine = own[k][(own[k] > 0) & (own[k] < 1)]
@@ -282,7 +288,8 @@ def _locate(sys, rhs, solver, t_old, t_new, suspect, h_hyst, extra):
         def g(t, j=j, which=which):
             kj = kinematics(sys, t, dense(t))
             pair = guards(rhs.state[j:j + 1], kj.d[j:j + 1], kj.d_back[j:j + 1], half[j:j + 1],
-                          h_hyst, switching[j:j + 1], two[j:j + 1])
+                          h_hyst, switching[j:j + 1], two[j:j + 1],
+                          drive_flank[j:j + 1])
             return float(pair[which][0])
         ga = g(a)
         if ga >= 0:       # only possible at a = t_old through round-off

@@ -23,7 +23,7 @@ import numpy as np
 from .absorber import NUMBERS as ABSORBER_NUMBERS
 from .absorber import AbsorberMismatch
 from .absorber import from_urdf as absorber_from_urdf
-from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, one_damping
+from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_flanks, one_damping
 from .elements import ElementReader, local_name
 from .errors import ModelError
 from .geometry import resolve_meshes, train_geometry, with_nominal_initial
@@ -447,8 +447,18 @@ class _Reader(ElementReader):
                 name, ends[0], ends[1], stiffness,
                 self.number(element, "damping", what, *MESH_NUMBERS["damping"], default=0.0),
                 backlash, drive, law, self.doc.line(element), back, ratio, source, variation,
-                variation_source))
+                variation_source, **self.mesh_remedies(element, what)))
         return meshes
+
+    def mesh_remedies(self, element, what) -> dict:
+        """A mesh's rattle remedies: damping_in_backlash (N s/m) and flanks."""
+        try:
+            flanks = check_flanks(what, self.text(element, "flanks", what, default="both"))
+        except ModelError as exc:
+            raise self.fail(exc.detail, element) from None
+        return dict(damping_in_backlash=self.number(
+            element, "damping_in_backlash", what, *MESH_NUMBERS["damping_in_backlash"],
+            default=0.0), flanks=flanks)
 
     def read_contacts(self, elements, joints: dict[str, Joint], taken: set[str]):
         contacts = []

@@ -21,14 +21,15 @@ from typing import Callable, Literal
 import numpy as np
 
 from .attributes import (ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_direction,
-                         check_law, check_number, one_damping, unknown_attribute)
+                         check_flanks, check_law, check_number, one_damping, unknown_attribute)
 from .errors import EngineModelError, ModelError, ModelWarning, NameLookupError
 from .tables import PeriodicTable
 
 JointType = Literal["revolute", "continuous", "prismatic", "fixed"]
 Vector3 = tuple[float, float, float]
 ContactLaw = Literal["thesis", "elastobacklash"]
-MESH_CHANGES = ("stiffness", "damping", "damping_ratio", "backlash", "law", "line_of_action",
+MESH_CHANGES = ("stiffness", "damping", "damping_ratio", "backlash", "damping_in_backlash",
+                "flanks", "law", "line_of_action",
                 "line_of_action_back")   # what with_mesh may change
 
 
@@ -172,6 +173,8 @@ class Mesh:
     variation_source: str = "none"          # "contact_ratio" or the table's path
     notes: tuple[str, ...] = ()             # what was derived at load time
     effective_mass: float | None = None     # kg, along the line of action (damping ratio)
+    damping_in_backlash: float = 0.0        # N s/m, while the teeth are apart (oil film)
+    flanks: str = "both"                    # the flanks that can touch: both, drive, back
 
     @property
     def half_backlash(self) -> float:
@@ -427,6 +430,8 @@ class GearTrain:
                 values[key] = check_number(what, key, value, *MESH_NUMBERS[key])
             elif key == "law":
                 values[key] = check_law(what, value)
+            elif key == "flanks":
+                values[key] = check_flanks(what, value)
             else:
                 values[key] = check_direction(what, key, value)
         if "backlash" in values and (message := backlash_warning(what, values["backlash"])):
@@ -471,6 +476,12 @@ class GearTrain:
         for m in self.meshes:
             lines.append(f"    {m.name:<16} {m.gear_a} - {m.gear_b}: k = {m.stiffness:.6g} N/m, "
                          f"c = {m.damping:.6g} N s/m, backlash {m.backlash * 1e6:.6g} um ({m.law})")
+            if m.damping_in_backlash:
+                lines.append(f"    {'':<16}   damping in the backlash {m.damping_in_backlash:.6g} "
+                             f"N s/m (oil film while the teeth are apart)")
+            if m.flanks != "both":
+                lines.append(f"    {'':<16}   one flank: contact on the {m.flanks} flank only "
+                             f"(the teeth pass freely on the other)")
             for note in m.notes + (m.damping_rule,):
                 lines.append(f"    {'':<16}   {note}")
         if self.contacts:

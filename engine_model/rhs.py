@@ -13,8 +13,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .physics.contact import (cam_lift, contact_dissipated_power, contact_force,
-                              select_flank, spring_force, stiffness_variation_force)
+from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipated_power,
+                              contact_force, select_flank, spring_force, stiffness_variation_force)
 from .physics.loads import drive_motion, load_torques
 from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .kinematics import Kinematics
@@ -158,9 +158,10 @@ class RightHandSide:
         state = self.state
         F, Fs, f, f_slope, d, rate = element_forces(sys, state, k)
         lay = _layout(sys)
-        Q = sys.gravity_force - F @ self._G_active
+        acting = F + backlash_damping_force(state, rate, sys.mesh_damping_in_backlash)
+        Q = sys.gravity_force - acting @ self._G_active
         for j in lay.cams:
-            Q[..., sys.mesh_cam_dof[j]] -= F[..., j] * k.cam_slope[..., j]
+            Q[..., sys.mesh_cam_dof[j]] -= acting[..., j] * k.cam_slope[..., j]
         for j in lay.kvars:
             Q[..., sys.mesh_kvar_dof[j]] -= stiffness_variation_force(
                 state[j], d[..., j], sys.mesh_stiffness[j], f_slope[..., j],
@@ -179,7 +180,7 @@ class RightHandSide:
             Q[..., dof] += tau[..., l]
         p_load = (tau * k.v[..., sys.load_dof]).sum(axis=-1)
         p_diss = ((sys.spring_damping * vb * vb).sum(axis=-1)
-                  + contact_dissipated_power(F, Fs, rate).sum(axis=-1))
+                  + contact_dissipated_power(acting, Fs, rate).sum(axis=-1))
         return k, F, Q, p_load, p_diss
 
     def accelerations(self, t, x, k, Q):

@@ -47,10 +47,13 @@ class System:
     mesh_constant: np.ndarray         # (nmesh,) offsets of joint-space contacts (m)
     mesh_stiffness: np.ndarray
     mesh_damping: np.ndarray
+    mesh_damping_in_backlash: np.ndarray   # N s/m, acting while apart (meshes; 0 contacts)
     mesh_half_backlash: np.ndarray    # half backlash; one-sided: the clearance
     mesh_law: np.ndarray              # int codes, contact.LAW_CODES
     mesh_switching: np.ndarray        # bool: contact can change (backlash, or one-sided)
     mesh_two_sided: np.ndarray        # bool: contact on both flanks
+    mesh_drive_flank: np.ndarray      # bool: one-sided elements touch on the drive flank
+                                      # (else the back flank: a mesh with flanks="back")
     mesh_cam_dof: np.ndarray          # int, -1: no cam term
     mesh_cam_scale: np.ndarray
     mesh_cam_phase: np.ndarray        # rad
@@ -158,7 +161,9 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
     Mfp = M[np.ix_(free, drive_dof)]
 
     half = np.array([e.half_backlash for e in elements], float)
-    two_sided = np.array([True] * len(train.meshes) + [c.two_sided for c in contacts], bool)
+    two_sided = np.array([m.flanks == "both" for m in train.meshes]
+                         + [c.two_sided for c in contacts], bool)
+    drive_flank = np.array([m.flanks != "back" for m in train.meshes] + [True] * len(contacts))
     switching = (half > 0) | ~two_sided
     law = np.array([LAW_CODES[e.law] if sw else 0 for e, sw in zip(elements, switching)], np.int8)
     loads = train.loads
@@ -180,8 +185,12 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
         mesh_jacobian=frozen(G_drive), mesh_jacobian_back=frozen(G_back),
         mesh_constant=frozen([0.0] * len(train.meshes) + [c.offset for c in contacts]),
         mesh_stiffness=frozen([e.stiffness for e in elements]),
-        mesh_damping=frozen([e.damping for e in elements]), mesh_half_backlash=frozen(half),
+        mesh_damping=frozen([e.damping for e in elements]),
+        mesh_damping_in_backlash=frozen([m.damping_in_backlash for m in train.meshes]
+                                        + [0.0] * len(contacts)),
+        mesh_half_backlash=frozen(half),
         mesh_law=frozen(law), mesh_switching=frozen(switching), mesh_two_sided=frozen(two_sided),
+        mesh_drive_flank=frozen(drive_flank),
         mesh_cam_dof=frozen(cam_dof),
         mesh_cam_scale=frozen([0.0] * len(train.meshes) + [c.cam.scale if c.cam else 0.0
                                                           for c in contacts]),

@@ -41,14 +41,35 @@ def element_samples(rng, n=N):
                 rate=rng.normal(0, 0.3, n), k=rng.uniform(1e6, 5e8, n),
                 c=rng.uniform(0, 2e3, n), b=b, law=rng.integers(0, 2, n),
                 two=rng.random(n) < 0.7, switching=rng.random(n) < 0.9,
+                flank=rng.random(n) < 0.5, c_apart=rng.uniform(0, 2e3, n),
                 slope=rng.normal(0, 0.5, n))
 
 
 def test_contact_state(rng):
     e = element_samples(rng)
-    ref = contact.contact_state(e["d"], e["d_back"], e["b"], e["two"])
-    got = [contact.contact_state_jit(*a) for a in zip(e["d"], e["d_back"], e["b"], e["two"])]
+    ref = contact.contact_state(e["d"], e["d_back"], e["b"], e["two"], e["flank"])
+    got = [contact.contact_state_jit(*a) for a in zip(e["d"], e["d_back"], e["b"], e["two"],
+                                                      e["flank"])]
     np.testing.assert_array_equal(got, ref)
+    # one-flank elements touch on their own flank only: a back-flank element is never +1
+    one = ~e["two"]
+    assert np.all(ref[one & e["flank"]] >= 0) and np.all(ref[one & ~e["flank"]] <= 0)
+    assert np.any(ref[one & ~e["flank"]] == -1) and np.any(ref[one & e["flank"]] == 1)
+
+
+def test_backlash_damping_force(rng):
+    """c_b d' apart, 0 in contact; its power c_b d'^2 is what contact_dissipated_power gives
+    for the sum of contact and backlash forces apart (F_s = 0 there)."""
+    e = element_samples(rng)
+    ref = contact.backlash_damping_force(e["state"], e["rate"], e["c_apart"])
+    got = [contact.backlash_damping_force_jit(int(s), r, c)
+           for s, r, c in zip(e["state"], e["rate"], e["c_apart"])]
+    np.testing.assert_array_equal(got, ref)
+    apart = e["state"] == 0
+    np.testing.assert_array_equal(ref[apart], e["c_apart"][apart] * e["rate"][apart])
+    assert np.all(ref[~apart] == 0.0)
+    power = contact.contact_dissipated_power(ref, 0.0, e["rate"])
+    assert np.all(power >= 0.0) and np.any(power[apart] > 0.0)
 
 
 def test_contact_force_and_spring(rng):
@@ -91,13 +112,20 @@ def test_guards(rng):
     e = element_samples(rng)
     hyst = 1e-12
     first, second = contact.guards(e["state"], e["d"], e["d_back"], e["b"], hyst,
-                                   e["switching"], e["two"])
-    got = np.array([contact.guards_jit(int(s), d, db, b, hyst, bool(sw), bool(two))
-                    for s, d, db, b, sw, two in zip(e["state"], e["d"], e["d_back"], e["b"],
-                                                    e["switching"], e["two"])])
+                                   e["switching"], e["two"], e["flank"])
+    got = np.array([contact.guards_jit(int(s), d, db, b, hyst, bool(sw), bool(two), bool(fl))
+                    for s, d, db, b, sw, two, fl in zip(e["state"], e["d"], e["d_back"],
+                                                        e["b"], e["switching"], e["two"],
+                                                        e["flank"])])
     np.testing.assert_array_equal(got[:, 0], first)
     np.testing.assert_array_equal(got[:, 1], second)
     assert np.isneginf(first[~e["switching"]]).all()
+    # apart, a one-flank element has no guard towards the flank it cannot touch
+    apart = e["switching"] & (e["state"] == 0) & ~e["two"]
+    assert np.isneginf(second[apart & e["flank"]]).all()
+    assert np.isneginf(first[apart & ~e["flank"]]).all()
+    assert np.isfinite(first[apart & e["flank"]]).all()
+    assert np.isfinite(second[apart & ~e["flank"]]).all()
 
 
 def flat(table, pad_knots=3, pad_coef=5):

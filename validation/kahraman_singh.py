@@ -67,6 +67,7 @@ class Point:
     wall_time: float = 0.0
     spread: float = float("nan")  # |x_a - x_a at a 10x looser rtol, same start| / x_a
     start: tuple[float, float] = (float("nan"), float("nan"))   # (x, x') the run started at
+    events: tuple = ()            # (tau, case before, case after) of every contact change
 
     @property
     def sensitive(self) -> bool:
@@ -207,7 +208,8 @@ def solve_nondimensional(omega: float, p: Parameters, x0: float, v0: float, peri
               else SINGLE_SIDED if in_window else NO_IMPACT)
     hi, lo = max(extrema + [y[0]]), min(extrema + [y[0]])
     return Point(omega, 0.5 * (hi - lo), 0.5 * (hi + lo), regime, (float(y[0]), float(y[1])),
-                 len(in_window), time.perf_counter() - start, start=(float(x0), float(v0)))
+                 len(in_window), time.perf_counter() - start, start=(float(x0), float(v0)),
+                 events=tuple(changes))
 
 
 def checked_point(omega: float, p: Parameters, x0: float, v0: float, protocol: Protocol,

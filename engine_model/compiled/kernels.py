@@ -37,7 +37,8 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from ..physics.contact import (cam_lift_jit, contact_dissipated_power_jit,
+from ..physics.contact import (backlash_damping_force_jit, cam_lift_jit,
+                               contact_dissipated_power_jit,
                                contact_force_jit, guards_jit, stiffness_variation_force_jit)
 from ..physics.contact import contact_state_jit as contact_state
 from ..physics.loads import drive_motion_jit, harmonic_value_jit
@@ -80,24 +81,24 @@ FLOAT_FIELDS = ("q0", "omega", "gravity", "minv_val", "mfp_val", "mp_val", "g_va
                 "offset", "offset_back", "drift", "drift_back", "stiffness", "damping", "half",
                 "margin", "cam_scale", "cam_phase", "spring_k", "spring_c", "spring_p",
                 "load_torque", "load_scale", "load_phase", "harm", "drive_speed",
-                "drive_scale", "tab_knots", "tab_coef")
+                "drive_scale", "tab_knots", "tab_coef", "damping_apart")
 INT_FIELDS = ("free_dof", "minv_ptr", "minv_idx", "mfp_ptr", "mfp_idx", "mp_ptr", "mp_idx",
               "g_ptr", "g_idx", "gb_ptr", "gb_idx", "law", "switching", "two_sided", "cam_dof",
               "cam_tab", "kvar_dof", "kvar_tab", "spring_dof", "load_dof", "load_angle_dof",
               "load_kind", "load_tab", "harm_ptr", "drive_dof", "drive_tab", "tab_nint",
-              "tab_kstart", "tab_cstart")
+              "tab_kstart", "tab_cstart", "drive_flank")
 (Q0, OMEGA, GRAVITY, MINV_VAL, MFP_VAL, MP_VAL, G_VAL, GB_VAL, OFFSET, OFFSET_BACK, DRIFT,
  DRIFT_BACK, STIFFNESS, DAMPING, HALF) = range(8, 23)
 (MARGIN, CAM_SCALE, CAM_PHASE, SPRING_K, SPRING_C, SPRING_P, LOAD_TORQUE, LOAD_SCALE,
- LOAD_PHASE, HARM, DRIVE_SPEED, DRIVE_SCALE, TAB_KNOTS, TAB_COEF) = range(23, 37)
+ LOAD_PHASE, HARM, DRIVE_SPEED, DRIVE_SCALE, TAB_KNOTS, TAB_COEF, DAMPING_APART) = range(23, 38)
 (FREE_DOF, MINV_PTR, MINV_IDX, MFP_PTR, MFP_IDX, MP_PTR, MP_IDX, G_PTR, G_IDX, GB_PTR, GB_IDX,
- LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(37, 52)
+ LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(38, 53)
 (CAM_TAB, KVAR_DOF, KVAR_TAB, SPRING_DOF, LOAD_DOF, LOAD_ANGLE_DOF, LOAD_KIND, LOAD_TAB,
- HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART) = range(52, 66)
-N_HEADER = 66
+ HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK) = range(53, 68)
+N_HEADER = 68
 
-assert (TAB_COEF == HEADER + len(FLOAT_FIELDS) - 1
-        and TAB_CSTART == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
+assert (DAMPING_APART == HEADER + len(FLOAT_FIELDS) - 1
+        and DRIVE_FLANK == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
 
 # rows of the work array: q, v, generalized force Q, F G, accelerations, then per element
 # force, spring force, deflection, rate, cam slope, stiffness-factor slope; drive
@@ -236,6 +237,7 @@ def rhs(F, I, state, t, x, out, w):
     olaw = I[LAW]
     okvar = I[KVAR_DOF]
     okvar_tab = I[KVAR_TAB]
+    oapart = I[DAMPING_APART]
     for j in range(nm):
         s = state[j]
         d, rate, slope = element_motion(F, I, j, s < 0, t, x, w)
@@ -247,7 +249,7 @@ def rhs(F, I, state, t, x, out, w):
         k = F[ostiff + j] * f
         force, spring = contact_force_jit(s, d, rate, k, F[odamp + j], F[ohalf + j],
                                           I[olaw + j])
-        w[W_F, j] = force
+        w[W_F, j] = force + backlash_damping_force_jit(s, rate, F[oapart + j])
         w[W_FS, j] = spring
         w[W_D, j] = d
         w[W_R, j] = rate
@@ -365,7 +367,7 @@ def rhs(F, I, state, t, x, out, w):
 def guard_pair(F, I, j, s, d, d_back, hyst):
     """physics.contact.guards for element j in state s: (first, second)."""
     return guards_jit(s, d, d_back, F[I[HALF] + j], hyst, I[I[SWITCHING] + j],
-                      I[I[TWO_SIDED] + j])
+                      I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
 
 
 @njit(cache=True, error_model="numpy")
@@ -836,7 +838,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     for j in range(nm):
         if I[I[SWITCHING] + j]:
             state[j] = contact_state(kin[cur, 0, j], kin[cur, 1, j], F[I[HALF] + j],
-                                     I[I[TWO_SIDED] + j])
+                                     I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
     bad = rhs(F, I, state, t_start, y, f_tmp, w)
     nfev += 1
     if bad >= 0:                               # integrate.py raises EngineModelError
@@ -957,7 +959,8 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             new_state[j] = state[j]
             if fired[j]:
                 new_state[j] = contact_state(kin[cur, 0, j], kin[cur, 1, j],
-                                             F[I[HALF] + j], I[I[TWO_SIDED] + j])
+                                             F[I[HALF] + j], I[I[TWO_SIDED] + j],
+                                             I[I[DRIVE_FLANK] + j])
         for j in range(nm):
             if not fired[j]:
                 continue

@@ -24,18 +24,22 @@ LAW_NAMES = {code: name for name, code in LAW_CODES.items()}
 
 
 def contact_state(d_drive: np.ndarray, d_back: np.ndarray, half_backlash: np.ndarray,
-                  two_sided: np.ndarray | bool = True) -> np.ndarray:
-    """The contact state that the position alone implies (plain boundaries at +-b)."""
-    back = (d_back < -half_backlash) & two_sided
-    return np.where(d_drive > half_backlash, 1, np.where(back, -1, 0)).astype(np.int8)
+                  two_sided: np.ndarray | bool = True,
+                  drive_flank: np.ndarray | bool = True) -> np.ndarray:
+    """The contact state that the position alone implies (plain boundaries at +-b). A
+    one-sided element (``two_sided`` False) touches on its drive flank only, or, with
+    ``drive_flank`` False, on its back flank only (a one-flank mesh, flanks="back")."""
+    drive = (d_drive > half_backlash) & (two_sided | drive_flank)
+    back = (d_back < -half_backlash) & (two_sided | ~np.asarray(drive_flank, bool))
+    return np.where(drive, 1, np.where(back, -1, 0)).astype(np.int8)
 
 
 @compiled()
-def contact_state_jit(d_drive, d_back, half_backlash, two_sided):
+def contact_state_jit(d_drive, d_back, half_backlash, two_sided, drive_flank):
     """contact_state for one element."""
-    if d_drive > half_backlash:
+    if d_drive > half_backlash and (two_sided or drive_flank):
         return 1
-    if d_back < -half_backlash and two_sided:
+    if d_back < -half_backlash and (two_sided or not drive_flank):
         return -1
     return 0
 
@@ -83,6 +87,27 @@ def contact_force_jit(state, d, rate, k, c, half_backlash, law):
         elif force > 0.0:
             force = 0.0
     return force, spring
+
+
+def backlash_damping_force(state: np.ndarray, rate: np.ndarray,
+                           damping_in_backlash: np.ndarray) -> np.ndarray:
+    """F_b = c_b d' while the teeth are apart (s = 0), 0 in contact.  [N]
+
+    The oil squeezed between approaching flanks damps the relative motion inside the
+    backlash (Kahraman & Singh, J. Sound Vib. 142(1), 1990, carry their mesh damper at all
+    times: c_b = c gives their form). d' is the drive flank's rate (the line the apart state
+    selects). It is not a tooth force: the outputs' mesh force and the rattle impulse leave it
+    out; the right-hand side adds it to the generalized forces and its power c_b d'^2 >= 0
+    to the dissipated energy."""
+    return np.where(state == 0, damping_in_backlash * rate, 0.0)
+
+
+@compiled(inline=True)
+def backlash_damping_force_jit(state, rate, damping_in_backlash):
+    """backlash_damping_force of one element.  [N]"""
+    if state == 0:
+        return damping_in_backlash * rate
+    return 0.0
 
 
 def cam_lift(scale, value, slope, speed):
@@ -138,37 +163,46 @@ def stiffness_variation_force_jit(state, d, k, factor_slope, half_backlash):
 
 def guards(state: np.ndarray, d_drive: np.ndarray, d_back: np.ndarray,
            half_backlash: np.ndarray, hysteresis: float, switching: np.ndarray,
-           two_sided: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+           two_sided: np.ndarray, drive_flank: np.ndarray | bool = True
+           ) -> tuple[np.ndarray, np.ndarray]:
     """Event functions that end the current contact state when they rise through zero.  [m]
 
     apart (s = 0):  d+ - (b + h) and -(b + h) - d-  (contact on the drive / back flank;
-                                                     the second only if two-sided)
+                                                     each only where that flank can touch)
     s = +1:         (b - h) - d+                     (drive flank separates)
     s = -1:         d- + (b - h)                     (back flank separates)
     The hysteresis h keeps a restart off its own boundary. Elements that cannot switch
-    (two-sided without backlash) never do (-inf).
+    (two-sided without backlash) never do (-inf). A one-sided element touches on its drive
+    flank, or with ``drive_flank`` False on its back flank only (flanks="back").
     """
     b = half_backlash
-    first = np.where(state == 0, d_drive - (b + hysteresis),
+    drive_flank = np.asarray(drive_flank, bool)
+    apart_drive = np.where(two_sided | drive_flank, d_drive - (b + hysteresis), -np.inf)
+    first = np.where(state == 0, apart_drive,
                      np.where(state > 0, (b - hysteresis) - d_drive, d_back + (b - hysteresis)))
-    second = np.where((state == 0) & two_sided, -(b + hysteresis) - d_back, -np.inf)
+    second = np.where((state == 0) & (two_sided | ~drive_flank), -(b + hysteresis) - d_back,
+                      -np.inf)
     off = ~switching
     return np.where(off, -np.inf, first), np.where(off, -np.inf, second)
 
 
 @compiled(inline=True)
-def guards_jit(state, d_drive, d_back, half_backlash, hysteresis, switching, two_sided):
+def guards_jit(state, d_drive, d_back, half_backlash, hysteresis, switching, two_sided,
+               drive_flank):
     """guards of one element: (first, second).  [m]"""
     if not switching:
         return -np.inf, -np.inf
     b = half_backlash
     if state == 0:
-        first = d_drive - (b + hysteresis)
+        if two_sided or drive_flank:
+            first = d_drive - (b + hysteresis)
+        else:
+            first = -np.inf
     elif state > 0:
         first = (b - hysteresis) - d_drive
     else:
         first = d_back + (b - hysteresis)
-    if state == 0 and two_sided:
+    if state == 0 and (two_sided or not drive_flank):
         second = -(b + hysteresis) - d_back
     else:
         second = -np.inf
