@@ -29,8 +29,9 @@ def contact_state(d_drive: np.ndarray, d_back: np.ndarray, half_backlash: np.nda
     """The contact state that the position alone implies (plain boundaries at +-b). A
     one-sided element (``two_sided`` False) touches on its drive flank only, or, with
     ``drive_flank`` False, on its back flank only (a one-flank mesh, flanks="back")."""
+    two_sided, drive_flank = np.asarray(two_sided, bool), np.asarray(drive_flank, bool)
     drive = (d_drive > half_backlash) & (two_sided | drive_flank)
-    back = (d_back < -half_backlash) & (two_sided | ~np.asarray(drive_flank, bool))
+    back = (d_back < -half_backlash) & (two_sided | ~drive_flank)
     return np.where(drive, 1, np.where(back, -1, 0)).astype(np.int8)
 
 
@@ -176,7 +177,7 @@ def guards(state: np.ndarray, d_drive: np.ndarray, d_back: np.ndarray,
     flank, or with ``drive_flank`` False on its back flank only (flanks="back").
     """
     b = half_backlash
-    drive_flank = np.asarray(drive_flank, bool)
+    two_sided, drive_flank = np.asarray(two_sided, bool), np.asarray(drive_flank, bool)
     apart_drive = np.where(two_sided | drive_flank, d_drive - (b + hysteresis), -np.inf)
     first = np.where(state == 0, apart_drive,
                      np.where(state > 0, (b - hysteresis) - d_drive, d_back + (b - hysteresis)))
