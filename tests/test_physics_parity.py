@@ -214,3 +214,40 @@ def test_kernels_cache_follows_the_physics(tmp_path):
     (tmp_path / "kernels.physics-digest").write_text("an older physics")
     assert kernels.refresh_cache(tmp_path) is True
     assert not any(p.exists() for p in entries)
+
+
+def test_journal_film_contact_and_guard(rng):
+    """physics.journal: the short-bearing film, the dry contact and its guard against their
+    twins, inside and beyond the clearance, turning both ways and not at all. The same
+    operations in the same order, except e = hypot(x, y): CPython's own math.hypot in the
+    reference, the C library's in the twin, each within 1 ulp (the results may differ by 2
+    ulp). The film's relative sensitivity to e is at most 1 + 2 eps^2 / (1 - eps^2) + 5 eps^2
+    / (1 - eps^2) (the powers of eps and of 1 - eps^2), so the margin is 4 EPS times that of
+    the sample's force scale; the contact's and the guard's sensitivity is k e / |F| and e /
+    the guard's scale c."""
+    from engine_model.physics import journal
+    c = 50e-6
+    n = 300
+    ang = rng.uniform(-np.pi, np.pi, n)
+    e = c * rng.uniform(0.0, 1.3, n)
+    e[::13] = c                                    # on the clearance
+    x, y = e * np.cos(ang), e * np.sin(ang)
+    x[::17] = y[::17] = 0.0                        # centred
+    vx, vy = rng.normal(0, 1e-3, n), rng.normal(0, 1e-3, n)
+    omega = rng.normal(0, 300, n)
+    omega[::5] = 0.0
+    film = dict(viscosity=0.01, length=0.02, diameter=0.05, clearance=c)
+    for i in range(n):
+        ratio = min(e[i] / c, journal.EPS_MAX)
+        gain = 1 + 7 * ratio ** 2 / (1 - ratio ** 2)
+        ref = np.array(journal.film_force(x[i], y[i], vx[i], vy[i], omega[i], **film))
+        got = journal.film_force_jit(x[i], y[i], vx[i], vy[i], omega[i], 0.01, 0.02, 0.05, c)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=4 * EPS * gain * np.abs(ref).max())
+        ref = np.array(journal.contact_force(x[i], y[i], vx[i], vy[i], clearance=c,
+                                             stiffness=1e8, damping=500.0))
+        got = journal.contact_force_jit(x[i], y[i], vx[i], vy[i], c, 1e8, 500.0)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=4 * EPS * (
+            np.abs(ref).max() + 1e8 * e[i] + 500.0 * np.hypot(vx[i], vy[i])))
+        for touching in (False, True):
+            assert (journal.contact_guard_jit(x[i], y[i], c, touching, 1e-12) == pytest.approx(
+                journal.contact_guard(x[i], y[i], c, touching, 1e-12), rel=0, abs=4 * EPS * c))

@@ -35,6 +35,8 @@ import math
 
 import numpy as np
 
+from .jit import compiled
+
 EPS_MAX = 1.0 - 1e-9        # the film force is singular at eps = 1; contact takes over at e = c
 
 
@@ -70,6 +72,60 @@ def contact_force(x: float, y: float, vx: float, vy: float, *, clearance: float,
     rate = (x * vx + y * vy) / e
     f = min(0.0, -(stiffness * (e - clearance) + damping * rate))
     return f * x / e, f * y / e
+
+
+@compiled(inline=True)
+def film_force_jit(x, y, vx, vy, omega, viscosity, length, diameter, clearance):
+    """film_force, compiled (the same operations in the same order)."""
+    e = math.hypot(x, y)
+    if e == 0.0:
+        return 0.0, 0.0
+    c = clearance
+    K = viscosity * 0.5 * diameter * length ** 3 / c ** 2
+    eps = min(e / c, EPS_MAX)
+    eps_dot = (x * vx + y * vy) / (e * c)
+    phi_dot = (x * vy - y * vx) / (e * e)
+    big = omega - 2.0 * phi_dot
+    s = 1.0 - eps * eps
+    fr = -K * (eps * eps * abs(big) / s ** 2
+               + math.pi * eps_dot * (1 + 2 * eps * eps) / (2 * s ** 2.5))
+    sense = 1.0 if big > 0.0 else (-1.0 if big < 0.0 else 0.0)
+    ft = sense * K * (math.pi * eps * abs(big) / (4 * s ** 1.5) + 2 * eps * eps_dot / s ** 2)
+    cr, sr = x / e, y / e
+    return fr * cr - ft * sr, fr * sr + ft * cr
+
+
+@compiled(inline=True)
+def contact_force_jit(x, y, vx, vy, clearance, stiffness, damping):
+    """contact_force, compiled."""
+    e = math.hypot(x, y)
+    if e <= clearance:
+        return 0.0, 0.0
+    rate = (x * vx + y * vy) / e
+    f = min(0.0, -(stiffness * (e - clearance) + damping * rate))
+    return f * x / e, f * y / e
+
+
+def contact_guard(x, y, clearance, touching: bool, hysteresis: float) -> float:
+    """The event function of the dry contact, rising through zero at a change: apart,
+    e - (c + h) (the journal reaches the bushing); touching, (c - h) - e (it leaves).  [m]"""
+    e = math.hypot(x, y)
+    return (clearance - hysteresis) - e if touching else e - (clearance + hysteresis)
+
+
+@compiled(inline=True)
+def contact_guard_jit(x, y, clearance, touching, hysteresis):
+    """contact_guard, compiled."""
+    e = math.hypot(x, y)
+    if touching:
+        return (clearance - hysteresis) - e
+    return e - (clearance + hysteresis)
+
+
+def contact_potential_energy(x, y, *, clearance: float, stiffness: float) -> float:
+    """U = k (e - c)^2 / 2 beyond the clearance, 0 inside.  [J]"""
+    e = math.hypot(x, y)
+    return 0.5 * stiffness * (e - clearance) ** 2 if e > clearance else 0.0
 
 
 def static_eccentricity(load: float, omega: float, *, viscosity: float, length: float,
