@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from .absorber import ATTRIBUTES as ABSORBER_ATTRIBUTES
+from .journal_bearing import ATTRIBUTES as JOURNAL_ATTRIBUTES
 from .errors import ModelError
 
 CONTACT_LAWS: tuple[str, ...] = ("thesis", "elastobacklash")
@@ -33,6 +34,7 @@ ATTRIBUTES = {
     "initial": ("joint", "velocity", "position"),
     "gravity": ("xyz",),
     "absorber": ABSORBER_ATTRIBUTES,
+    "journal": JOURNAL_ATTRIBUTES,
 }
 # number attributes of a mesh: unit, lower bound, bound excluded
 MESH_NUMBERS = {"stiffness": ("N/m", 0.0, True), "damping": ("N s/m", 0.0, False),

@@ -27,6 +27,10 @@ from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_flanks
 from .elements import ElementReader, local_name
 from .errors import ModelError
 from .geometry import resolve_meshes, train_geometry, with_nominal_initial
+from .journal_bearing import FILM_NUMBERS as JOURNAL_FILM_NUMBERS
+from .journal_bearing import LAWS as JOURNAL_LAWS
+from .journal_bearing import NUMBERS as JOURNAL_NUMBERS
+from .journal_bearing import Journal, journal_joints
 from .model import (Bearing, BodyTree, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
                     Link, Load, Mesh, Spring)
 from .paths import resolve_reference
@@ -35,7 +39,8 @@ from .xmlsafe import XmlDocument, parse_xml
 
 NAMESPACE = "urn:engine-model:gear-train:1"
 NAMESPACE_PREFIX = "urn:engine-model:gear-train:"
-TOP_LEVEL = ("mesh", "load", "drive", "initial", "gravity", "contact", "spring", "absorber")
+TOP_LEVEL = ("mesh", "load", "drive", "initial", "gravity", "contact", "spring", "absorber",
+             "journal")
 IN_LINK = ("gear",)
 IN_JOINT = ("bearing",)
 IN_LOAD = ("harmonic",)
@@ -155,6 +160,8 @@ class _Reader(ElementReader):
                 b.joint for b in bearings}, {a.gear for a in absorbers}))
             a = absorbers[-1]       # its dampers, on the pendulum joints
             springs += [Spring(j, 0.0, a.damping, 0.0, a.line) for j in a.joints if a.damping]
+        journals = [self.read_journal(element, joint_by_name, bearings, spring_joints)
+                    for element in elements["journal"]]
         self.rpm = None
         drives = self.read_drives(elements["drive"], joint_by_name)
         if len(drives) == 1:
@@ -180,7 +187,7 @@ class _Reader(ElementReader):
             initial_position=tuple(position), gravity=gravity,
             referenced_files=tuple(self.files), allow_outside=self.allow_outside,
             bodies=self.bodies, speed_tables=SpeedTables(self.shown, self.allow_outside),
-            absorbers=tuple(absorbers))
+            absorbers=tuple(absorbers), journals=tuple(journals))
         train = resolve_meshes(train, self.fail_for_line)
         return with_nominal_initial(train, train_geometry(train, self.fail_for_line))
 
@@ -636,6 +643,32 @@ class _Reader(ElementReader):
         except AbsorberMismatch as exc:
             raise self.fail(f"{what}: {exc}", element if exc.element is None else exc.element
                             ) from None
+
+    def read_journal(self, element, joints: dict[str, Joint], bearings, taken) -> Journal:
+        """<em:journal>, checked by engine_model/journal_bearing.py."""
+        what = f"journal on '{element.attrib.get('joints', '')}'"
+        self.check_attributes("journal", element, what)
+        try:
+            x, y, rotation = journal_joints(what, self.text(element, "joints", what).split(),
+                                            joints)
+            law = self.text(element, "law", what, default="none")
+            if law not in JOURNAL_LAWS:
+                raise ModelError(f"{what}: law must be one of {', '.join(JOURNAL_LAWS)}, "
+                                 f"got '{law}'")
+        except ModelError as exc:
+            raise self.fail(exc.detail, element) from None
+        for joint in (x, y):
+            if joint in {b.joint for b in bearings} | set(taken):
+                raise self.fail(f"{what}: joint '{joint}' also has an <em:bearing> or "
+                                f"<em:spring>; the journal replaces them", element)
+        numbers = JOURNAL_NUMBERS + (JOURNAL_FILM_NUMBERS if law == "short_bearing" else ())
+        values = {k: self.number(element, k, what, unit, default=d, minimum=low, strictly=s)
+                  for k, unit, d, low, s in numbers}
+        if law != "short_bearing":
+            for key, *_ in JOURNAL_FILM_NUMBERS:
+                if key in element.attrib:
+                    raise self.fail(f"{what}: {key} needs law=\"short_bearing\"", element)
+        return Journal(x, y, rotation, law=law, line=self.doc.line(element), **values)
 
     def read_initial(self, elements, joints: dict[str, Joint]):
         velocity, position, seen = [], [], set()

@@ -291,6 +291,7 @@ class GearTrain:
     referenced_files: tuple[tuple[str, str], ...] = field(default=())  # (path, sha256)
     allow_outside: bool = False          # as loaded: may tables leave the model's tree?
     absorbers: tuple = ()                # engine_model.absorber.Absorber, one per gear
+    journals: tuple = ()                 # engine_model.journal_bearing.Journal
     bodies: BodyTree | None = None
     nominal_initial: tuple[str, ...] = ()   # joints whose initial speed is the nominal one
     # reads the {rpm} tables of another speed: (template, rpm, kind) -> (path, table, sha256)
@@ -499,6 +500,8 @@ class GearTrain:
         lines.append(f"  {len(self.bearings)} bearings:")
         for b in self.bearings:
             lines.append(f"    {b.joint:<16} k = {b.stiffness:.6g} N/m, c = {b.damping:.6g} N s/m")
+        for journal in self.journals:
+            lines.append(f"    {journal.describe()}")
         lines.append(f"  {len(self.loads)} loads:")
         for l in self.loads:
             if l.kind == "constant":
