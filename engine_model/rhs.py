@@ -15,15 +15,13 @@ import numpy as np
 
 from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipated_power,
                               contact_force, select_flank, spring_force, stiffness_variation_force)
-from .physics import journal
 from .physics.loads import drive_motion, load_torques
 from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .kinematics import Kinematics
 from .system import System
 
 __all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "drive_motion",
-           "element_forces", "journal_forces", "kinematics", "load_torques",
-           "stiffness_factors"]
+           "element_forces", "kinematics", "load_torques", "stiffness_factors"]
 
 
 @dataclass
@@ -117,31 +115,6 @@ def element_forces(sys: System, state: np.ndarray, k: Kinematic):
     return F, Fs, f, f_slope, d, rate
 
 
-def journal_forces(sys: System, q: np.ndarray, v: np.ndarray):
-    """(F_x, F_y) on each journal's two joints, film plus dry contact (batch: (..., njournal)
-    each), and the power they take out of the train, -(F . v) summed (...,).  [N, W]
-    The film's part of that power is the translational one only (physics/journal.py)."""
-    shape = q.shape[:-1] + (sys.njournal,)
-    fx, fy = np.zeros(shape), np.zeros(shape)
-    flat_q, flat_v = q.reshape(-1, sys.nv), v.reshape(-1, sys.nv)
-    gx, gy = fx.reshape(-1, sys.njournal), fy.reshape(-1, sys.njournal)
-    for i, (ix, iy, irot) in enumerate(sys.journal_dof):
-        c = sys.journal_clearance[i]
-        k, damping = sys.journal_contact[i]
-        mu, length, diameter = sys.journal_film[i]
-        for r in range(len(flat_q)):
-            x, y, vx, vy = flat_q[r, ix], flat_q[r, iy], flat_v[r, ix], flat_v[r, iy]
-            cx, cy = journal.contact_force(x, y, vx, vy, clearance=c, stiffness=k,
-                                           damping=damping)
-            if mu > 0.0:
-                film = journal.film_force(x, y, vx, vy, flat_v[r, irot], viscosity=mu,
-                                          length=length, diameter=diameter, clearance=c)
-                cx, cy = cx + film[0], cy + film[1]
-            gx[r, i], gy[r, i] = cx, cy
-    vx, vy = v[..., sys.journal_dof[:, 0]], v[..., sys.journal_dof[:, 1]]
-    return fx, fy, -(fx * vx + fy * vy).sum(axis=-1)
-
-
 class NonFiniteDerivative(ArithmeticError):
     """The right-hand side produced inf or NaN (raised so that a stepper cannot loop on it)."""
 
@@ -202,18 +175,12 @@ class RightHandSide:
             for i, dof in enumerate(b):
                 Q[..., dof] -= (sys.spring_preload[i] + sys.spring_stiffness[i] * k.q[..., dof]
                                 + sys.spring_damping[i] * vb[..., i])
-        p_journal = 0.0
-        if sys.njournal:
-            fx, fy, p_journal = journal_forces(sys, k.q, k.v)
-            for i, (ix, iy, _) in enumerate(sys.journal_dof):
-                Q[..., ix] += fx[..., i]
-                Q[..., iy] += fy[..., i]
         tau = load_torques(sys, k.q, t)
         for l, dof in enumerate(sys.load_dof):
             Q[..., dof] += tau[..., l]
         p_load = (tau * k.v[..., sys.load_dof]).sum(axis=-1)
         p_diss = ((sys.spring_damping * vb * vb).sum(axis=-1)
-                  + contact_dissipated_power(acting, Fs, rate).sum(axis=-1) + p_journal)
+                  + contact_dissipated_power(acting, Fs, rate).sum(axis=-1))
         return k, F, Q, p_load, p_diss
 
     def accelerations(self, t, x, k, Q):

@@ -11,7 +11,6 @@ import numpy as np
 from .integrate import Trajectory
 from .model import GearTrain
 from .physics.contact import contact_potential_energy
-from .physics.journal import contact_potential_energy as contact_journal_energy
 from .physics.loads import drive_motion, load_torques
 from .rhs import RightHandSide, element_forces, kinematics
 from .run import Run, RunParameters, SolverStatistics
@@ -69,11 +68,6 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
                  + np.sum(contact_potential_energy(traj.state, d, sys.mesh_stiffness * f,
                                                    sys.mesh_half_backlash), axis=1)
                  - (k.q - sys.q0) @ sys.gravity_force)
-    for i, (ix, iy, _) in enumerate(sys.journal_dof):     # the dry contact's spring
-        k_c = float(sys.journal_contact[i, 0])
-        potential += [contact_journal_energy(x, y, clearance=float(sys.journal_clearance[i]),
-                                             stiffness=k_c)
-                      for x, y in zip(k.q[:, ix], k.q[:, iy])]
     mesh_accel = np.where(traj.state < 0, a @ sys.mesh_jacobian_back.T, a @ sys.mesh_jacobian.T)
     for j in np.flatnonzero(sys.mesh_cam_dof >= 0):   # d(slope * v)/dt, slope' by difference
         dof = sys.mesh_cam_dof[j]

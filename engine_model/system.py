@@ -67,11 +67,6 @@ class System:
     spring_stiffness: np.ndarray
     spring_damping: np.ndarray
     spring_preload: np.ndarray
-    # journal bearings (engine_model/journal_bearing.py): dofs x, y, the film's speed joint
-    journal_dof: np.ndarray           # int (njournal, 3)
-    journal_clearance: np.ndarray     # m
-    journal_contact: np.ndarray       # (njournal, 2): contact stiffness N/m, damping N s/m
-    journal_film: np.ndarray          # (njournal, 3): viscosity, length, diameter; 0: no film
     # loads
     load_names: tuple[str, ...]
     load_dof: np.ndarray
@@ -103,10 +98,6 @@ class System:
     @property
     def nstate(self) -> int:
         return 2 * self.nv + 2
-
-    @property
-    def njournal(self) -> int:
-        return len(self.journal_clearance)
 
     @property
     def has_cams(self) -> bool:
@@ -145,6 +136,9 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
     if fail is None:
         def fail(message, line):
             return ModelError(message, train.path, line)
+    for journal in train.journals:                     # engine_model/journal_bearing.py
+        raise fail(f"journal on '{journal.joint_x} {journal.joint_y}': its dynamics are not "
+                   f"validated yet; remove the <em:journal> to run the model", journal.line)
     geo = train_geometry(train, fail)
     kin, q0, M, Minv = geo.kinematics, geo.q0, geo.mass_matrix, geo.mass_inverse
     G_drive, G_back, cam_dof, gravity = geo.jacobian, geo.jacobian_back, geo.cam_dof, geo.gravity_force
@@ -219,13 +213,6 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
         spring_stiffness=frozen([k for _, k, _, _ in springs]),
         spring_damping=frozen([c for _, _, c, _ in springs]),
         spring_preload=frozen([p for *_, p in springs]),
-        journal_dof=frozen(np.array([[index[j.joint_x], index[j.joint_y], index[j.rotation]]
-                                     for j in train.journals], int).reshape(-1, 3)),
-        journal_clearance=frozen([j.clearance for j in train.journals]),
-        journal_contact=frozen(np.array([[j.contact_stiffness, j.contact_damping]
-                                         for j in train.journals]).reshape(-1, 2)),
-        journal_film=frozen(np.array([[j.viscosity, j.length, j.diameter]
-                                      for j in train.journals]).reshape(-1, 3)),
         load_names=tuple(l.name for l in loads),
         load_dof=frozen(np.array([index[l.joint] for l in loads], int)),
         load_angle_dof=frozen(np.array([index[l.angle_source] for l in loads], int)),

@@ -25,7 +25,6 @@ from .pack import pack
 TOO_SMALL_STEP = "Required step size is less than spacing between numbers."
 FALLBACK_NOTE = ("scipy (the compiled backend's fallback: the mass matrix depends on the "
                  "configuration)")
-JOURNAL_NOTE = "scipy (the compiled backend's fallback: journal bearings run on scipy)"
 _EPS = np.finfo(float).eps
 
 
@@ -36,9 +35,9 @@ def integrate_compiled(sys: System, t_start: float, t_end: float,
     if settings.method != "DOP853":
         raise EngineModelError(f"the compiled backend supports method 'DOP853' only, got "
                                f"'{settings.method}'; use backend 'scipy' for other methods")
-    if not sys.constant_mass or sys.njournal:
+    if not sys.constant_mass:
         traj = integrate(sys, t_start, t_end, settings)
-        traj.stats["backend"] = FALLBACK_NOTE if not sys.njournal else JOURNAL_NOTE
+        traj.stats["backend"] = FALLBACK_NOTE
         return traj
     wall = _time.perf_counter()
     h_hyst = settings.hysteresis
