@@ -80,3 +80,25 @@ def journal_joints(what: str, names: list[str], joints: dict) -> tuple[str, str,
         raise ModelError(f"{what}: the carrier of joint '{y.name}' needs one rotation joint "
                          f"(the gear's), found {len(rotation)}")
     return x.name, y.name, rotation[0].name
+
+
+def journal_from_element(reader, element, what: str, joints: dict, taken: set) -> Journal:
+    """The Journal of an <em:journal> element; ``reader`` the loader's ElementReader (its
+    text and number readers, which add the file and line), ``taken`` the joints that have
+    an <em:bearing> or <em:spring>. Raises ModelError with the message alone otherwise."""
+    x, y, rotation = journal_joints(what, reader.text(element, "joints", what).split(), joints)
+    law = reader.text(element, "law", what, default="none")
+    if law not in LAWS:
+        raise ModelError(f"{what}: law must be one of {', '.join(LAWS)}, got '{law}'")
+    for joint in (x, y):
+        if joint in taken:
+            raise ModelError(f"{what}: joint '{joint}' also has an <em:bearing> or "
+                             f"<em:spring>; the journal replaces them")
+    numbers = NUMBERS + (FILM_NUMBERS if law == "short_bearing" else ())
+    values = {k: reader.number(element, k, what, unit, default=d, minimum=low, strictly=s)
+              for k, unit, d, low, s in numbers}
+    if law != "short_bearing":
+        for key, *_ in FILM_NUMBERS:
+            if key in element.attrib:
+                raise ModelError(f"{what}: {key} needs law=\"short_bearing\"")
+    return Journal(x, y, rotation, law=law, line=reader.doc.line(element), **values)

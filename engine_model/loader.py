@@ -23,17 +23,14 @@ import numpy as np
 from .absorber import NUMBERS as ABSORBER_NUMBERS
 from .absorber import AbsorberMismatch
 from .absorber import from_urdf as absorber_from_urdf
-from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_flanks, one_damping
-from .elements import ElementReader, local_name
+from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, one_damping
+from .elements import local_name
 from .errors import ModelError
 from .geometry import resolve_meshes, train_geometry, with_nominal_initial
-from .journal_bearing import FILM_NUMBERS as JOURNAL_FILM_NUMBERS
-from .journal_bearing import LAWS as JOURNAL_LAWS
-from .journal_bearing import NUMBERS as JOURNAL_NUMBERS
-from .journal_bearing import Journal, journal_joints
 from .model import (Bearing, BodyTree, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
                     Link, Load, Mesh, Spring)
 from .paths import resolve_reference
+from .remedy_reader import RemedyReader
 from .tables import PeriodicTable, read_periodic_table
 from .xmlsafe import XmlDocument, parse_xml
 
@@ -95,7 +92,7 @@ class SpeedTables:
         return reference, table, table.sha256
 
 
-class _Reader(ElementReader):
+class _Reader(RemedyReader):
     def __init__(self, path: Path, allow_outside: bool):
         self.path, self.allow_outside = path, allow_outside
         self.shown = str(path)
@@ -457,16 +454,6 @@ class _Reader(ElementReader):
                 variation_source, **self.mesh_remedies(element, what)))
         return meshes
 
-    def mesh_remedies(self, element, what) -> dict:
-        """A mesh's rattle remedies: damping_in_backlash (N s/m) and flanks."""
-        try:
-            flanks = check_flanks(what, self.text(element, "flanks", what, default="both"))
-        except ModelError as exc:
-            raise self.fail(exc.detail, element) from None
-        return dict(damping_in_backlash=self.number(
-            element, "damping_in_backlash", what, *MESH_NUMBERS["damping_in_backlash"],
-            default=0.0), flanks=flanks)
-
     def read_contacts(self, elements, joints: dict[str, Joint], taken: set[str]):
         contacts = []
         for element in elements:
@@ -643,32 +630,6 @@ class _Reader(ElementReader):
         except AbsorberMismatch as exc:
             raise self.fail(f"{what}: {exc}", element if exc.element is None else exc.element
                             ) from None
-
-    def read_journal(self, element, joints: dict[str, Joint], bearings, taken) -> Journal:
-        """<em:journal>, checked by engine_model/journal_bearing.py."""
-        what = f"journal on '{element.attrib.get('joints', '')}'"
-        self.check_attributes("journal", element, what)
-        try:
-            x, y, rotation = journal_joints(what, self.text(element, "joints", what).split(),
-                                            joints)
-            law = self.text(element, "law", what, default="none")
-            if law not in JOURNAL_LAWS:
-                raise ModelError(f"{what}: law must be one of {', '.join(JOURNAL_LAWS)}, "
-                                 f"got '{law}'")
-        except ModelError as exc:
-            raise self.fail(exc.detail, element) from None
-        for joint in (x, y):
-            if joint in {b.joint for b in bearings} | set(taken):
-                raise self.fail(f"{what}: joint '{joint}' also has an <em:bearing> or "
-                                f"<em:spring>; the journal replaces them", element)
-        numbers = JOURNAL_NUMBERS + (JOURNAL_FILM_NUMBERS if law == "short_bearing" else ())
-        values = {k: self.number(element, k, what, unit, default=d, minimum=low, strictly=s)
-                  for k, unit, d, low, s in numbers}
-        if law != "short_bearing":
-            for key, *_ in JOURNAL_FILM_NUMBERS:
-                if key in element.attrib:
-                    raise self.fail(f"{what}: {key} needs law=\"short_bearing\"", element)
-        return Journal(x, y, rotation, law=law, line=self.doc.line(element), **values)
 
     def read_initial(self, elements, joints: dict[str, Joint]):
         velocity, position, seen = [], [], set()

@@ -21,8 +21,8 @@ PACKAGE = ROOT / "engine_model"
 # longest prefix wins.
 LAYERS = [
     ("base", ["errors", "atomic", "xmlsafe", "paths", "gears", "gear_fit", "version"]),
-    ("description", ["model", "tables", "attributes", "absorber"]),
-    ("reader", ["elements", "kinematics", "geometry", "loader", "spec"]),
+    ("description", ["model", "tables", "attributes", "absorber", "journal_bearing"]),
+    ("reader", ["elements", "kinematics", "geometry", "loader", "spec", "remedy_reader"]),
     ("system", ["system"]),
     ("physics", ["physics", "contact", "rhs", "compiled.pack", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium"]),

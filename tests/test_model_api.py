@@ -406,7 +406,7 @@ def _imports(path: Path):
             yield node.module or "", [a.name for a in node.names], id(node) in inner
 
 
-LAYERS = {"errors": -1, "absorber": -1, "attributes": 0, "tables": 0, "gears": 0, "paths": 0, "xmlsafe": 0,
+LAYERS = {"errors": -1, "absorber": -1, "journal_bearing": -1, "remedy_reader": 2, "attributes": 0, "tables": 0, "gears": 0, "paths": 0, "xmlsafe": 0,
           "contact": 0, "elements": 1, "model": 1, "kinematics": 2, "geometry": 3, "loader": 4,
           "system": 5}
 
