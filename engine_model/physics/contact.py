@@ -100,13 +100,14 @@ def backlash_damping_force(state: np.ndarray, rate: np.ndarray,
     selects). It is not a tooth force: the outputs' mesh force and the rattle impulse leave it
     out; the right-hand side adds it to the generalized forces and its power c_b d'^2 >= 0
     to the dissipated energy."""
-    return np.where(state == 0, damping_in_backlash * rate, 0.0)
+    apart = (state == 0) & (damping_in_backlash != 0.0)   # 0, not 0 x inf, without one
+    return np.where(apart, damping_in_backlash * rate, 0.0)
 
 
 @compiled(inline=True)
 def backlash_damping_force_jit(state, rate, damping_in_backlash):
     """backlash_damping_force of one element.  [N]"""
-    if state == 0:
+    if state == 0 and damping_in_backlash != 0.0:
         return damping_in_backlash * rate
     return 0.0
 
