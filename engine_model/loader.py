@@ -23,7 +23,7 @@ from .absorber import NUMBERS as ABSORBER_NUMBERS
 from .absorber import AbsorberMismatch
 from .absorber import from_urdf as absorber_from_urdf
 from .attributes import ATTRIBUTES, MESH_NUMBERS, backlash_warning, one_damping
-from .elements import ElementReader, local_name
+from .elements import local_name
 from .errors import ModelError
 from .geometry import resolve_meshes, train_geometry, with_nominal_initial
 from .model import (Bearing, BodyTree, Cam, Contact, Drive, Gear, GearTrain, Harmonic, Joint,
@@ -32,12 +32,14 @@ from .table_sources import (DRIVE_COLUMNS, LOAD_COLUMNS, SpeedTables, harmonic_d
                             rpm_text)
 from .paths import resolve_reference
 from .spec_source import spec_document
+from .remedy_reader import RemedyReader
 from .tables import PeriodicTable, read_periodic_table
 from .xmlsafe import XmlDocument, parse_xml
 
 NAMESPACE = "urn:engine-model:gear-train:1"
 NAMESPACE_PREFIX = "urn:engine-model:gear-train:"
-TOP_LEVEL = ("mesh", "load", "drive", "initial", "gravity", "contact", "spring", "absorber")
+TOP_LEVEL = ("mesh", "load", "drive", "initial", "gravity", "contact", "spring", "absorber",
+             "journal")
 IN_LINK = ("gear",)
 IN_JOINT = ("bearing",)
 IN_LOAD = ("harmonic",)
@@ -59,7 +61,7 @@ def load_model(path: str | Path, allow_outside: bool = False,
     return model.with_speed(speed_rpm) if speed_rpm is not None else model
 
 
-class _Reader(ElementReader):
+class _Reader(RemedyReader):
     def __init__(self, path: Path, allow_outside: bool):
         self.path, self.allow_outside = path, allow_outside
         self.shown = str(path)
@@ -126,6 +128,8 @@ class _Reader(ElementReader):
                 b.joint for b in bearings}, {a.gear for a in absorbers}))
             a = absorbers[-1]       # its dampers, on the pendulum joints
             springs += [Spring(j, 0.0, a.damping, 0.0, a.line) for j in a.joints if a.damping]
+        journals = [self.read_journal(element, joint_by_name, bearings, spring_joints)
+                    for element in elements["journal"]]
         self.rpm = None
         drives = self.read_drives(elements["drive"], joint_by_name)
         if len(drives) == 1:
@@ -151,7 +155,7 @@ class _Reader(ElementReader):
             initial_position=tuple(position), gravity=gravity,
             referenced_files=tuple(self.files), allow_outside=self.allow_outside,
             bodies=self.bodies, speed_tables=SpeedTables(self.shown, self.allow_outside),
-            absorbers=tuple(absorbers))
+            absorbers=tuple(absorbers), journals=tuple(journals))
         train = resolve_meshes(train, self.fail_for_line)
         return with_nominal_initial(train, train_geometry(train, self.fail_for_line))
 
@@ -418,7 +422,7 @@ class _Reader(ElementReader):
                 name, ends[0], ends[1], stiffness,
                 self.number(element, "damping", what, *MESH_NUMBERS["damping"], default=0.0),
                 backlash, drive, law, self.doc.line(element), back, ratio, source, variation,
-                variation_source))
+                variation_source, **self.mesh_remedies(element, what)))
         return meshes
 
     def read_contacts(self, elements, joints: dict[str, Joint], taken: set[str]):

@@ -21,7 +21,7 @@ from typing import Callable, Literal
 import numpy as np
 
 from .attributes import (ATTRIBUTES, MESH_NUMBERS, backlash_warning, check_direction,
-                         check_law, check_number, one_damping, unknown_attribute)
+                         check_flanks, check_law, check_number, one_damping, unknown_attribute)
 from .errors import EngineModelError, ModelError, ModelWarning, NameLookupError
 from .gear_fit import MeshFit
 from .tables import PeriodicTable
@@ -29,7 +29,8 @@ from .tables import PeriodicTable
 JointType = Literal["revolute", "continuous", "prismatic", "fixed"]
 Vector3 = tuple[float, float, float]
 ContactLaw = Literal["thesis", "elastobacklash"]
-MESH_CHANGES = ("stiffness", "damping", "damping_ratio", "backlash", "law", "line_of_action",
+MESH_CHANGES = ("stiffness", "damping", "damping_ratio", "backlash", "damping_in_backlash",
+                "flanks", "law", "line_of_action",
                 "line_of_action_back")   # what with_mesh may change
 
 
@@ -178,6 +179,8 @@ class Mesh:
     notes: tuple[str, ...] = ()             # what was derived at load time
     effective_mass: float | None = None     # kg, along the line of action (damping ratio)
     fit: MeshFit | None = None              # centre distance vs gear data (the reader's)
+    damping_in_backlash: float = 0.0        # N s/m, while the teeth are apart (oil film)
+    flanks: str = "both"                    # the flanks that can touch: both, drive, back
 
     @property
     def half_backlash(self) -> float:
@@ -299,6 +302,7 @@ class GearTrain:
     referenced_files: tuple[tuple[str, str], ...] = field(default=())  # (path, sha256)
     allow_outside: bool = False          # as loaded: may tables leave the model's tree?
     absorbers: tuple = ()                # engine_model.absorber.Absorber, one per gear
+    journals: tuple = ()                 # engine_model.journal_bearing.Journal
     bodies: BodyTree | None = None
     nominal_initial: tuple[str, ...] = ()   # joints whose initial speed is the nominal one
     # reads the {rpm} tables of another speed: (template, rpm, kind) -> (path, table, sha256)
@@ -438,6 +442,8 @@ class GearTrain:
                 values[key] = check_number(what, key, value, *MESH_NUMBERS[key])
             elif key == "law":
                 values[key] = check_law(what, value)
+            elif key == "flanks":
+                values[key] = check_flanks(what, value)
             else:
                 values[key] = check_direction(what, key, value)
         if "backlash" in values and (message := backlash_warning(what, values["backlash"])):
@@ -554,6 +560,12 @@ class GearTrain:
                              f"the frames, {m.fit.implied * 1e3:.6f} mm from the gear data: "
                              f"backlash nominal {m.backlash_nominal * 1e6:.6g} um, operating "
                              f"{m.backlash * 1e6:.6g} um")
+            if m.damping_in_backlash:
+                lines.append(f"    {'':<16}   damping in the backlash {m.damping_in_backlash:.6g} "
+                             f"N s/m (oil film while the teeth are apart)")
+            if m.flanks != "both":
+                lines.append(f"    {'':<16}   one flank: contact on the {m.flanks} flank only "
+                             f"(the teeth pass freely on the other)")
             for note in m.notes + (m.damping_rule,):
                 lines.append(f"    {'':<16}   {note}")
         if self.contacts:
@@ -571,6 +583,8 @@ class GearTrain:
         lines.append(f"  {len(self.bearings)} bearings:")
         for b in self.bearings:
             lines.append(f"    {b.joint:<16} k = {b.stiffness:.6g} N/m, c = {b.damping:.6g} N s/m")
+        for journal in self.journals:
+            lines.append(f"    {journal.describe()}")
         lines.append(f"  {len(self.loads)} loads:")
         for l in self.loads:
             if l.kind == "constant":

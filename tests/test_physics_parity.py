@@ -41,14 +41,35 @@ def element_samples(rng, n=N):
                 rate=rng.normal(0, 0.3, n), k=rng.uniform(1e6, 5e8, n),
                 c=rng.uniform(0, 2e3, n), b=b, law=rng.integers(0, 2, n),
                 two=rng.random(n) < 0.7, switching=rng.random(n) < 0.9,
+                flank=rng.random(n) < 0.5, c_apart=rng.uniform(0, 2e3, n),
                 slope=rng.normal(0, 0.5, n))
 
 
 def test_contact_state(rng):
     e = element_samples(rng)
-    ref = contact.contact_state(e["d"], e["d_back"], e["b"], e["two"])
-    got = [contact.contact_state_jit(*a) for a in zip(e["d"], e["d_back"], e["b"], e["two"])]
+    ref = contact.contact_state(e["d"], e["d_back"], e["b"], e["two"], e["flank"])
+    got = [contact.contact_state_jit(*a) for a in zip(e["d"], e["d_back"], e["b"], e["two"],
+                                                      e["flank"])]
     np.testing.assert_array_equal(got, ref)
+    # one-flank elements touch on their own flank only: a back-flank element is never +1
+    one = ~e["two"]
+    assert np.all(ref[one & e["flank"]] >= 0) and np.all(ref[one & ~e["flank"]] <= 0)
+    assert np.any(ref[one & ~e["flank"]] == -1) and np.any(ref[one & e["flank"]] == 1)
+
+
+def test_backlash_damping_force(rng):
+    """c_b d' apart, 0 in contact; its power c_b d'^2 is what contact_dissipated_power gives
+    for the sum of contact and backlash forces apart (F_s = 0 there)."""
+    e = element_samples(rng)
+    ref = contact.backlash_damping_force(e["state"], e["rate"], e["c_apart"])
+    got = [contact.backlash_damping_force_jit(int(s), r, c)
+           for s, r, c in zip(e["state"], e["rate"], e["c_apart"])]
+    np.testing.assert_array_equal(got, ref)
+    apart = e["state"] == 0
+    np.testing.assert_array_equal(ref[apart], e["c_apart"][apart] * e["rate"][apart])
+    assert np.all(ref[~apart] == 0.0)
+    power = contact.contact_dissipated_power(ref, 0.0, e["rate"])
+    assert np.all(power >= 0.0) and np.any(power[apart] > 0.0)
 
 
 def test_contact_force_and_spring(rng):
@@ -91,13 +112,20 @@ def test_guards(rng):
     e = element_samples(rng)
     hyst = 1e-12
     first, second = contact.guards(e["state"], e["d"], e["d_back"], e["b"], hyst,
-                                   e["switching"], e["two"])
-    got = np.array([contact.guards_jit(int(s), d, db, b, hyst, bool(sw), bool(two))
-                    for s, d, db, b, sw, two in zip(e["state"], e["d"], e["d_back"], e["b"],
-                                                    e["switching"], e["two"])])
+                                   e["switching"], e["two"], e["flank"])
+    got = np.array([contact.guards_jit(int(s), d, db, b, hyst, bool(sw), bool(two), bool(fl))
+                    for s, d, db, b, sw, two, fl in zip(e["state"], e["d"], e["d_back"],
+                                                        e["b"], e["switching"], e["two"],
+                                                        e["flank"])])
     np.testing.assert_array_equal(got[:, 0], first)
     np.testing.assert_array_equal(got[:, 1], second)
     assert np.isneginf(first[~e["switching"]]).all()
+    # apart, a one-flank element has no guard towards the flank it cannot touch
+    apart = e["switching"] & (e["state"] == 0) & ~e["two"]
+    assert np.isneginf(second[apart & e["flank"]]).all()
+    assert np.isneginf(first[apart & ~e["flank"]]).all()
+    assert np.isfinite(first[apart & e["flank"]]).all()
+    assert np.isfinite(second[apart & ~e["flank"]]).all()
 
 
 def flat(table, pad_knots=3, pad_coef=5):
@@ -186,3 +214,40 @@ def test_kernels_cache_follows_the_physics(tmp_path):
     (tmp_path / "kernels.physics-digest").write_text("an older physics")
     assert kernels.refresh_cache(tmp_path) is True
     assert not any(p.exists() for p in entries)
+
+
+def test_journal_film_contact_and_guard(rng):
+    """physics.journal: the short-bearing film, the dry contact and its guard against their
+    twins, inside and beyond the clearance, turning both ways and not at all. The same
+    operations in the same order, except e = hypot(x, y): CPython's own math.hypot in the
+    reference, the C library's in the twin, each within 1 ulp (the results may differ by 2
+    ulp). The film's relative sensitivity to e is at most 1 + 2 eps^2 / (1 - eps^2) + 5 eps^2
+    / (1 - eps^2) (the powers of eps and of 1 - eps^2), so the margin is 4 EPS times that of
+    the sample's force scale; the contact's and the guard's sensitivity is k e / |F| and e /
+    the guard's scale c."""
+    from engine_model.physics import journal
+    c = 50e-6
+    n = 300
+    ang = rng.uniform(-np.pi, np.pi, n)
+    e = c * rng.uniform(0.0, 1.3, n)
+    e[::13] = c                                    # on the clearance
+    x, y = e * np.cos(ang), e * np.sin(ang)
+    x[::17] = y[::17] = 0.0                        # centred
+    vx, vy = rng.normal(0, 1e-3, n), rng.normal(0, 1e-3, n)
+    omega = rng.normal(0, 300, n)
+    omega[::5] = 0.0
+    film = dict(viscosity=0.01, length=0.02, diameter=0.05, clearance=c)
+    for i in range(n):
+        ratio = min(e[i] / c, journal.EPS_MAX)
+        gain = 1 + 7 * ratio ** 2 / (1 - ratio ** 2)
+        ref = np.array(journal.film_force(x[i], y[i], vx[i], vy[i], omega[i], **film))
+        got = journal.film_force_jit(x[i], y[i], vx[i], vy[i], omega[i], 0.01, 0.02, 0.05, c)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=4 * EPS * gain * np.abs(ref).max())
+        ref = np.array(journal.contact_force(x[i], y[i], vx[i], vy[i], clearance=c,
+                                             stiffness=1e8, damping=500.0))
+        got = journal.contact_force_jit(x[i], y[i], vx[i], vy[i], c, 1e8, 500.0)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=4 * EPS * (
+            np.abs(ref).max() + 1e8 * e[i] + 500.0 * np.hypot(vx[i], vy[i])))
+        for touching in (False, True):
+            assert (journal.contact_guard_jit(x[i], y[i], c, touching, 1e-12) == pytest.approx(
+                journal.contact_guard(x[i], y[i], c, touching, 1e-12), rel=0, abs=4 * EPS * c))
