@@ -168,7 +168,9 @@ def test_tolerance_study_gives_the_share_of_builds_best(tmp_path):
             "5", "--workers", "1", "--no-progress"]
     result = CliRunner().invoke(main, args + ["-o", str(tmp_path / "tol")])
     assert result.exit_code == 0, result.output + (result.stderr or "")
-    df = pd.read_csv(tmp_path / "tol" / "summary.csv")
+    # the parquet summary keeps the doubles exactly (a CSV reader need not round-trip them:
+    # pandas 2.2's default C parser does not)
+    df = pd.read_parquet(tmp_path / "tol" / "summary.parquet")
     assert len(df) == 9 and sorted(df["build"].unique()) == [0, 1, 2]
     draws = np.random.default_rng(5).normal(150e-6, 10e-6, 3)
     for build, value in enumerate(draws):
@@ -181,4 +183,5 @@ def test_tolerance_study_gives_the_share_of_builds_best(tmp_path):
         assert f"  {phase:6g} deg  {share:6.1%}" in result.stdout
     again = CliRunner().invoke(main, args + ["-o", str(tmp_path / "tol2")])
     assert again.exit_code == 0
-    assert list(pd.read_csv(tmp_path / "tol2" / "summary.csv")["case_id"]) == list(df["case_id"])
+    assert list(pd.read_parquet(tmp_path / "tol2" / "summary.parquet")["case_id"]) == \
+        list(df["case_id"])
