@@ -119,6 +119,19 @@ class Section:
         return out
 
 
+class InlineTable(Section):
+    """An inline table of a section (``absorber = { ... }``): its messages name the section,
+    the key that holds it and that key's line."""
+
+    def __init__(self, owner: Section, key: str):
+        super().__init__(owner.doc, key, None, owner.data[key], owner.line(key), {})
+        self.owner, self.key = owner, key
+
+    @property
+    def label(self) -> str:
+        return f"{self.owner.label}: {self.key}"
+
+
 @dataclass
 class SpecDocument:
     path: Path

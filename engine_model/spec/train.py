@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 from ..absorber import MAX_COUNT, Absorber
 from ..gears import GearPair
 from .design import backlash_iso_tr_10064, tube_torsional_stiffness
-from .document import Section, SpecDocument, SpecError, did_you_mean
+from .document import InlineTable, Section, SpecDocument, SpecError, did_you_mean
+from .remedies import JournalSpec, ScissorSpec, read_remedies
 
 STEEL_DENSITY = 7850.0          # kg/m^3 (solid steel blank)
 STEEL_SHEAR_MODULUS = 80e9      # Pa (a hub given as shaft_tube)
@@ -33,7 +34,7 @@ MESH_DEFAULTS = ("backlash", "damping_ratio", "law")
 DEFAULT_KEYS = GEAR_DEFAULTS + MESH_DEFAULTS + ("plane_spacing",)
 GEAR_KEYS = ("name", "teeth", "mass", "inertia", "added_inertia", "at", "mesh_with", "angle",
              "shaft", "plane", "shaft_stiffness", "shaft_damping", "bearings", "note",
-             "absorber") \
+             "absorber", "scissor", "journal") \
     + GEAR_DEFAULTS
 MESH_KEYS = ("gears", "name", "backlash", "stiffness", "damping", "damping_ratio", "law")
 DRIVE_KEYS = ("gear", "speed_rpm", "file", "scale", "harmonics")
@@ -67,6 +68,8 @@ class GearSpec:
     speed: float = 0.0             # rad/s, nominal
     note: str = ""
     absorber: Absorber | None = None   # centrifugal pendulums on this gear
+    scissor: ScissorSpec | None = None   # a free, preloaded second half (spec/remedies.py)
+    journal: JournalSpec | None = None   # a bushing with clearance in place of the springs
 
     @property
     def pitch_diameter(self) -> float:
@@ -162,8 +165,10 @@ def read_train(doc: SpecDocument) -> TrainSpec:
     gears = _ratio_damping(_place(by_name, defaults, spacing), by_name)
     meshes = _meshes(doc, by_name, gears, defaults)
     drive = _drive(doc, by_name)
-    speeds = _speeds(gears, meshes, drive, by_name)
+    speeds, reached_by = _speeds(gears, meshes, drive, by_name)
     gears = {n: _with(g, speed=speeds.get(n, 0.0)) for n, g in gears.items()}
+    gears = {n: _with(g, **read_remedies(by_name[n], g, meshes, reached_by.get(n)))
+             for n, g in gears.items()}
     loads = _loads(doc, gears, drive)
     return TrainSpec(name, doc.shown, tuple(gears.values()), tuple(meshes), drive,
                      tuple(loads), spacing)
@@ -291,7 +296,7 @@ def _place_one(s: Section, way: str, other: GearSpec | None, data: dict, default
         if compound and s.has(key):
             raise s.fail(f"'{key}': a compound gear sits on its shaft's bearings", key)
     stiff = damp = 0.0
-    if bearings and not compound:
+    if bearings and not compound and not s.has("journal"):
         stiff = s.number("bearing_stiffness", "N/m", minimum=0.0, strictly=True,
                          fallback=defaults)
         damp = s.number("bearing_damping", "N s/m", 0.0, minimum=0.0, fallback=defaults)
@@ -312,19 +317,6 @@ def _place_one(s: Section, way: str, other: GearSpec | None, data: dict, default
                     bearing_damping=damp, note=str(note), absorber=absorber, **data)
 
 
-class _Inline(Section):
-    """An inline table of a section (``absorber = { ... }``): its messages name the section,
-    the key that holds it and that key's line."""
-
-    def __init__(self, owner: Section, key: str):
-        super().__init__(owner.doc, key, None, owner.data[key], owner.line(key), {})
-        self.owner, self.key = owner, key
-
-    @property
-    def label(self) -> str:
-        return f"{self.owner.label}: {self.key}"
-
-
 def _absorber(s: Section, data: dict, gear_inertia: float, rigid_compound: bool) -> Absorber:
     """``absorber = { count, mass, pivot_radius, length[, inertia, damping] }`` of a gear."""
     if not isinstance(s.data["absorber"], dict):
@@ -333,7 +325,7 @@ def _absorber(s: Section, data: dict, gear_inertia: float, rigid_compound: bool)
     if rigid_compound:
         raise s.fail("absorber: a compound gear on a rigid shaft has no joint of its own; put "
                      "the absorber on the gear whose shaft carries it", "absorber")
-    a = _Inline(s, "absorber")
+    a = InlineTable(s, "absorber")
     a.check_keys(ABSORBER_KEYS)
     count = a.integer("count", 1)
     if count > MAX_COUNT:
@@ -457,27 +449,31 @@ def _drive(doc: SpecDocument, by_name) -> DriveSpec | None:
                      d.number("scale", "", 1.0), harmonics, d.line())
 
 
-def _speeds(gears, meshes, drive, by_name) -> dict[str, float]:
-    """Nominal speeds from the tooth ratios, out from the drive gear (rad/s)."""
+def _speeds(gears, meshes, drive, by_name
+            ) -> tuple[dict[str, float], dict[str, tuple[str, str]]]:
+    """Nominal speeds from the tooth ratios, out from the drive gear (rad/s), and how the
+    search first reached each gear: ("mesh", mesh name) or ("shaft", gear)."""
     if drive is None:
-        return {}
-    links: dict[str, list[tuple[str, float]]] = {n: [] for n in gears}
+        return {}, {}
+    links: dict[str, list[tuple[str, float, tuple[str, str]]]] = {n: [] for n in gears}
     for m in meshes:
         za, zb = gears[m.gear_a].teeth, gears[m.gear_b].teeth
-        links[m.gear_a].append((m.gear_b, -za / zb))
-        links[m.gear_b].append((m.gear_a, -zb / za))
+        links[m.gear_a].append((m.gear_b, -za / zb, ("mesh", m.name)))
+        links[m.gear_b].append((m.gear_a, -zb / za, ("mesh", m.name)))
     for g in gears.values():
         if g.shaft_of:
-            links[g.name].append((g.shaft_of, 1.0))
-            links[g.shaft_of].append((g.name, 1.0))
+            links[g.name].append((g.shaft_of, 1.0, ("shaft", g.name)))
+            links[g.shaft_of].append((g.name, 1.0, ("shaft", g.shaft_of)))
     speed = {drive.gear: drive.speed_rpm * 2 * math.pi / 60}
+    reached_by: dict[str, tuple[str, str]] = {}
     queue = deque([drive.gear])
     while queue:
         here = queue.popleft()
-        for other, ratio in links[here]:
+        for other, ratio, link in links[here]:
             value = speed[here] * ratio
             if other not in speed:
                 speed[other] = value
+                reached_by[other] = link
                 queue.append(other)
             elif abs(speed[other] - value) > 1e-9 * abs(value):
                 s = by_name[other]
@@ -488,7 +484,7 @@ def _speeds(gears, meshes, drive, by_name) -> dict[str, float]:
         if n not in speed:
             raise by_name[n].fail(f"is not connected to the drive gear '{drive.gear}' by "
                                   f"meshes or shafts")
-    return speed
+    return speed, reached_by
 
 
 def _loads(doc: SpecDocument, gears: dict[str, GearSpec], drive) -> list[LoadSpec]:

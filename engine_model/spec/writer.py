@@ -14,7 +14,8 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from ..absorber import Absorber, pendulum_link, pivot_joint
-from .train import GearSpec, LoadSpec, TrainSpec
+from .remedies import half_link, half_mesh, scissor_joint
+from .train import GearSpec, LoadSpec, MeshSpec, TrainSpec
 
 NS = "urn:engine-model:gear-train:1"
 LIMIT = '<limit lower="-0.01" upper="0.01" effort="1e9" velocity="1e3"/>'
@@ -49,22 +50,28 @@ def write_urdf(spec: TrainSpec, source: str, tables_from: Path | None = None,
         out += ["  " + line for line in _gear(g, by_name)]
     for m in spec.meshes:
         a, b = by_name[m.gear_a], by_name[m.gear_b]
-        stiff = "iso6336" if m.stiffness is None else num(m.stiffness)
-        damp = (f'damping="{num(m.damping)}"' if m.damping is not None
-                else f'damping_ratio="{num(m.damping_ratio)}"')
         out.append("  " + comment(
             f"mesh {m.name}: operating centre distance {m.centre_distance * 1e3:.6f} mm from "
             f"z {a.teeth}/{b.teeth}, m {a.module * 1e3:g} mm, alpha {a.pressure_angle:g} deg, "
             f"x {a.profile_shift:g}/{b.profile_shift:g}; stiffness "
             f"{'ISO 6336-1 method B' if m.stiffness is None else 'given'}"))
-        law = f' law="{m.law}"' if m.law != "thesis" else ""
-        out.append(f'  <em:mesh name={quoteattr(m.name)} gear_a="{a.name}" gear_b="{b.name}" '
-                   f'stiffness="{stiff}" {damp} backlash="{num(m.backlash)}" '
-                   f'line_of_action="auto"{law}/>')
+        out.append("  " + _mesh(m, m.name, m.gear_a, m.gear_b))
+        for g in (a, b):
+            if g.scissor is not None:
+                out += ["  " + line for line in _half_mesh(m, g)]
     for g in spec.gears:
         if g.shaft_of and g.shaft_stiffness is not None:
             out.append(f'  <em:spring joint="{g.name}_hub" stiffness="{num(g.shaft_stiffness)}" '
                        f'damping="{num(g.shaft_damping)}"/>')
+        if g.scissor is not None:
+            sc = g.scissor
+            out.append("  " + comment(
+                f"scissor spring of {g.name}: preload {sc.preload:g} N m given, written with "
+                f"the sign that turns the half onto its {sc.half_flank} flank (tau = -(preload "
+                f"+ k q)); static tooth force preload / r_b on either flank"))
+            out.append(f'  <em:spring joint="{scissor_joint(g.name)}" '
+                       f'stiffness="{num(sc.stiffness)}" damping="{num(sc.damping)}" '
+                       f'preload="{num(sc.signed_preload)}"/>')
     for load in spec.loads:
         out += ["  " + line for line in _load(load, by_name, tables_from, tables_to)]
     if spec.drive is not None:
@@ -88,6 +95,57 @@ def write_urdf(spec: TrainSpec, source: str, tables_from: Path | None = None,
                 out.append(f'  <em:initial joint="{rot_joint(g)}" velocity="{num(g.speed)}"/>')
     out.append("</robot>")
     return "\n".join(out) + "\n"
+
+
+def _mesh(m: MeshSpec, name: str, gear_a: str, gear_b: str, flanks: str = "both") -> str:
+    stiff = "iso6336" if m.stiffness is None else num(m.stiffness)
+    damp = (f'damping="{num(m.damping)}"' if m.damping is not None
+            else f'damping_ratio="{num(m.damping_ratio)}"')
+    law = f' law="{m.law}"' if m.law != "thesis" else ""
+    side = f' flanks="{flanks}"' if flanks != "both" else ""
+    return (f'<em:mesh name={quoteattr(name)} gear_a="{gear_a}" gear_b="{gear_b}" '
+            f'stiffness="{stiff}" {damp} backlash="{num(m.backlash)}" '
+            f'line_of_action="auto"{law}{side}/>')
+
+
+def _half_mesh(m: MeshSpec, g: GearSpec) -> list[str]:
+    """The scissor half of gear g with m's partner: m's numbers, one flank only."""
+    sc = g.scissor
+    half = half_link(g.name)
+    ends = (half, m.gear_b) if m.gear_a == g.name else (m.gear_a, half)
+    loaded = ("the load presses it on this mesh" if sc.loaded_mesh in (None, m.name)
+              else f"the load presses it on {sc.loaded_mesh}; here the half takes the load "
+                   f"side")
+    return [comment(f"scissor half of {g.name} with the partner of {m.name}: touches on the "
+                    f"{sc.half_flank} flank only; the main half's flank is {sc.main_flank} "
+                    f"({loaded})"),
+            _mesh(m, half_mesh(m.name), *ends, flanks=sc.half_flank)]
+
+
+def _scissor_half(g: GearSpec, gear_el: str) -> list[str]:
+    """The free half: a link on a continuous joint on g's axis (in g's plane: the model is
+    planar, the axial offset would change nothing), the same tooth data."""
+    sc, half = g.scissor, half_link(g.name)
+    d = g.pitch_diameter
+    return [comment(f"scissor half of {g.name}: inertia {sc.inertia:g} kg m^2 given; mass "
+                    f"{sc.mass:.6g} kg of a uniform disc of d = {d * 1e3:.4f} mm, bore "
+                    f"{g.bore * 1e3:g} mm with that inertia (m = 8 J / (d^2 + bore^2))"),
+            f'<link name="{half}"><inertial><origin xyz="0 0 0"/><mass value="{num(sc.mass)}"/>'
+            f'<inertia ixx="{num(sc.inertia / 2)}" iyy="{num(sc.inertia / 2)}" '
+            f'izz="{num(sc.inertia)}" ixy="0" ixz="0" iyz="0"/></inertial>',
+            f"  {gear_el}</link>",
+            f'<joint name="{scissor_joint(g.name)}" type="continuous"><parent link="{g.name}"/>'
+            f'<child link="{half}"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/></joint>']
+
+
+def journal_element(g: GearSpec, joint_x: str, joint_y: str) -> str:
+    """<em:journal> of g's bearing joints (engine_model/journal_bearing.py)."""
+    j = g.journal
+    film = (f' viscosity="{num(j.viscosity)}" length="{num(j.length)}" '
+            f'diameter="{num(j.diameter)}"' if j.law == "short_bearing" else "")
+    return (f'<em:journal joints="{joint_x} {joint_y}" clearance="{num(j.clearance)}" '
+            f'law="{j.law}"{film} contact_stiffness="{num(j.contact_stiffness)}" '
+            f'contact_damping="{num(j.contact_damping)}"/>')
 
 
 def _rot_of(g: GearSpec, by_name: dict[str, GearSpec]) -> str:
@@ -156,6 +214,8 @@ def _gear_bodies(g: GearSpec, by_name: dict[str, GearSpec]) -> list[str]:
                  f'<mass value="{num(g.mass)}"/><inertia ixx="{num(j / 2)}" iyy="{num(j / 2)}" '
                  f'izz="{num(j)}" ixy="0" ixz="0" iyz="0"/></inertial>')
     lines.append(f"  {gear_el}</link>")
+    if g.scissor is not None:
+        lines += _scissor_half(g, gear_el)
     x, y, z = (num(c) for c in g.centre)
     if g.shaft_of:
         carrier = by_name[g.shaft_of]
@@ -175,7 +235,8 @@ def _gear_bodies(g: GearSpec, by_name: dict[str, GearSpec]) -> list[str]:
                      f'</joint>')
         return lines
     bearing = (f'<em:bearing stiffness="{num(g.bearing_stiffness)}" '
-               f'damping="{num(g.bearing_damping)}"/>')
+               f'damping="{num(g.bearing_damping)}"/>' if g.journal is None else
+               comment("in the journal below"))
     lines += [f'<link name="{g.name}_cx"/><link name="{g.name}_cy"/>',
               f'<joint name="{g.name}_x" type="prismatic"><parent link="world"/><child '
               f'link="{g.name}_cx"/><origin xyz="{x} {y} {z}"/><axis xyz="1 0 0"/>{LIMIT}',
@@ -185,6 +246,11 @@ def _gear_bodies(g: GearSpec, by_name: dict[str, GearSpec]) -> list[str]:
               f"  {bearing}</joint>",
               f'<joint name="{rot_joint(g)}" type="continuous"><parent link="{g.name}_cy"/>'
               f'<child link="{g.name}"/><axis xyz="0 0 1"/></joint>']
+    if g.journal is not None:
+        j = g.journal
+        lines += [comment(f"journal bearing of {g.name}: radial clearance {j.clearance * 1e6:g} "
+                          f"um, {j.law} film, dry contact beyond it; all numbers given"),
+                  journal_element(g, f"{g.name}_x", f"{g.name}_y")]
     return lines
 
 

@@ -1,0 +1,204 @@
+"""Rattle remedies from the TOML train spec (issue 17): ``scissor = {...}`` and
+``journal = {...}`` on a ``[[gear]]``.
+
+The scissor pair built from the spec is checked against the hand-written scissor URDF of
+tests/test_remedies.py (the same gears: base radius 0.05 m, 30 teeth, inertias 0.0025 and
+0.0005 kg m^2, mesh 1e8 N/m, backlash 2e-4 m, spring 100 N m/rad): the module
+m = 2 r_b / (z cos 20 deg) gives the same base radius, and without bearings the auto line of
+action gives the hand-written d = r_b (theta_crank + theta_fip) (docs/model-format.md), so the
+two models are one model up to round-off. Its statics against the closed form of
+test_remedies (equal and opposite tooth forces preload / r_b, corrected by the spring's k_s q),
+its rattle against the preload.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import engine_model as em
+from engine_model.equilibrium import static_equilibrium
+from engine_model.rhs import RightHandSide
+from engine_model.spec import SpecError, build_urdf, read_spec
+from engine_model.system import build_system
+
+from test_remedies import HALF_B, K_MESH, K_SCISSOR, R_B, scissor_urdf
+
+MODULE = 2 * R_B / (30 * math.cos(math.radians(20.0)))     # base radius R_B at 30 teeth
+SPEED = 50.0                                                 # rad/s of the crank
+SCISSOR = "{ preload = 20, stiffness = 100, inertia = 0.0005, damping = 0.01 }"
+
+PAIR = f"""\
+[train]
+name = "scissor_pair"
+
+[defaults]
+module = {MODULE!r}
+face_width = 0.02
+
+[[gear]]
+name = "crank"
+teeth = 30
+at = [0, 0]
+bearings = false
+mass = 1
+inertia = 0.0025
+
+[[gear]]
+name = "fip"
+teeth = 30
+mesh_with = "crank"
+angle = 0
+bearings = false
+mass = 1
+inertia = 0.0025
+scissor = {SCISSOR}
+
+[[mesh]]
+gears = ["crank", "fip"]
+stiffness = {K_MESH!r}
+damping = 1000
+backlash = {2 * HALF_B!r}
+
+[drive]
+gear = "crank"
+speed_rpm = {SPEED * 60 / (2 * math.pi)!r}
+
+[[load]]
+name = "T"
+gear = "fip"
+mean = 0
+harmonics = [[12, 10, 0]]
+"""
+
+
+def line_of(text: str, needle: str) -> int:
+    return next(n for n, t in enumerate(text.splitlines(), 1) if needle in t)
+
+
+def built(tmp_path, text: str = PAIR, name: str = "pair.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    out = path.with_suffix(".urdf")
+    out.write_text(build_urdf(path, out))
+    return em.load_model(out)
+
+
+def hand_written(tmp_path, preload=20.0, amplitude=0.0):
+    path = tmp_path / "hand.urdf"
+    path.write_text(scissor_urdf(preload, amplitude))
+    return em.load_model(path)
+
+
+def static_forces(model):
+    sys_ = build_system(model)
+    phi, state = static_equilibrium(sys_)
+    x = sys_.initial_state()
+    x[:sys_.nv] = phi
+    _, F, *_ = RightHandSide(sys_, state).forces(0.0, x)
+    names = list(sys_.mesh_names)
+    return sys_, phi, dict(zip(names, state)), dict(zip(names, F))
+
+
+# --- scissor ---------------------------------------------------------------------------
+def test_spec_scissor_writes_the_half_the_spring_and_the_one_flank_mesh(tmp_path):
+    """The builder's choice, read back: the half on fip's axis on its own continuous joint,
+    the same teeth, inertia as given, mass of a uniform disc of the pitch diameter with that
+    inertia, 8 J / d^2 (no bore); the half's mesh on the back flank (fip is driven by the
+    crank turning counter-clockwise: the load presses the drive flank), the main mesh on
+    both; the spring's preload turning the half towards d < 0 (positive)."""
+    model = built(tmp_path)
+    joints = {j.name: j for j in model.joints}
+    twist = joints["fip_scissor"]
+    assert (twist.type, twist.parent, twist.child) == ("continuous", "fip", "fip_half")
+    gears = {g.link: g for g in model.gears}
+    assert gears["fip_half"].teeth == 30
+    assert gears["fip_half"].base_radius == pytest.approx(R_B, rel=1e-15)
+    link = next(l for l in model.bodies.links if l.name == "fip_half")
+    assert link.inertia[5] == 0.0005
+    d = MODULE * 30
+    assert link.mass == pytest.approx(8 * 0.0005 / d ** 2, rel=1e-15)
+    meshes = {m.name: m for m in model.meshes}
+    assert meshes["crank_fip"].flanks == "both"
+    assert meshes["crank_fip_half"].flanks == "back"
+    assert (meshes["crank_fip_half"].gear_a, meshes["crank_fip_half"].gear_b) == (
+        "crank", "fip_half")
+    (spring,) = model.springs
+    assert (spring.joint, spring.stiffness, spring.damping, spring.preload) == (
+        "fip_scissor", 100.0, 0.01, 20.0)
+
+
+def test_spec_scissor_equals_the_hand_written_scissor_to_round_off(tmp_path):
+    """The two models as the solver sees them (by joint and mesh name): mass matrix, mesh
+    rows on both flanks, stiffness, damping, backlash, flanks, springs. Round-off: the base
+    radius z m cos(alpha) / 2 and the auto line of action's cos/sin are a few ulp off the
+    hand-written 0.05 and (0, 1, 0); 1e-13 relative is far above, a wrong sign or radius
+    (the only ways the builder can go wrong) is order 1."""
+    a, b = build_system(built(tmp_path)), build_system(hand_written(tmp_path))
+    order = [b.joint_names.index(n) for n in a.joint_names]
+    assert sorted(a.joint_names) == sorted(b.joint_names)
+    mesh = [list(b.mesh_names).index(n) for n in a.mesh_names]
+    assert sorted(a.mesh_names) == sorted(b.mesh_names)
+    np.testing.assert_allclose(a.mass_matrix, b.mass_matrix[np.ix_(order, order)], rtol=1e-13)
+    for key in ("mesh_jacobian", "mesh_jacobian_back"):
+        np.testing.assert_allclose(getattr(a, key)[:len(mesh)],
+                                   getattr(b, key)[np.ix_(mesh, order)], rtol=1e-13,
+                                   atol=1e-13 * R_B)
+    for key in ("mesh_stiffness", "mesh_damping", "mesh_half_backlash"):
+        np.testing.assert_allclose(getattr(a, key)[:len(mesh)], getattr(b, key)[mesh],
+                                   rtol=1e-13)
+    for key in ("mesh_two_sided", "mesh_drive_flank"):
+        np.testing.assert_array_equal(getattr(a, key)[:len(mesh)], getattr(b, key)[mesh])
+    for key in ("spring_stiffness", "spring_damping", "spring_preload"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+
+
+def test_spec_scissor_static_preload_gives_equal_and_opposite_tooth_forces(tmp_path):
+    """Static, no load: F_main = -F_half = (T_p + k_s q) / r_b with the twist
+    q = -(2 b + 2 T_p / (k r_b)) / (r_b (1 + 2 k_s / (k r_b^2))) (test_remedies' derivation),
+    preload / r_b = 400 N up to k_s q / r_b (2.1 %); 1e-9: far above the Newton steps'
+    1e-13 (1 + |x|) of equilibrium.STEP_TOL, far below the 2.1 % correction. The hand-written
+    model's static state agrees to the same tolerance."""
+    preload = 20.0
+    sys_, phi, state, force = static_forces(built(tmp_path))
+    assert state == {"crank_fip": 1, "crank_fip_half": -1}
+    twist = -(2 * HALF_B + 2 * preload / (K_MESH * R_B)) / (
+        R_B * (1 + 2 * K_SCISSOR / (K_MESH * R_B ** 2)))
+    expected = (preload + K_SCISSOR * twist) / R_B
+    assert force["crank_fip"] == pytest.approx(expected, rel=1e-9)
+    assert force["crank_fip_half"] == pytest.approx(-expected, rel=1e-9)
+    assert phi[sys_.joint_names.index("fip_scissor")] == pytest.approx(twist, rel=1e-9)
+    assert abs(expected - preload / R_B) < 0.025 * preload / R_B
+    _, _, hand_state, hand_force = static_forces(hand_written(tmp_path))
+    assert hand_state == state
+    for name in force:
+        assert force[name] == pytest.approx(hand_force[name], rel=1e-9)
+
+
+def impacts(run, mesh, t0):
+    ev = run.contact_events(mesh)
+    return int(np.sum(ev.is_impact & (ev.t >= t0)))
+
+
+@pytest.mark.parametrize("amplitude, rattles", [(10.0, False), (40.0, True)])
+def test_spec_scissor_preload_above_the_load_fluctuation_stops_the_rattle(tmp_path, amplitude,
+                                                                          rattles):
+    """T_p = 20 N m against a load of order 12 of fip (95.5 Hz at 50 rad/s, 1/17 of the
+    mesh's 1.6 kHz: quasi-static, test_remedies). 10 N m: both flanks stay loaded, no
+    contact change after the start. 40 N m: F_main r_b = T_p + T(t) goes negative, the main
+    half leaves its loaded flank and strikes back and forth across its backlash (impacts on
+    the main half's mesh, on both flanks), while the free half stays pressed on its flank:
+    its tooth force (T_p + k_s q) / r_b stays positive, as k_s |q| <= k_s 2 b / r_b = 0.4 N m
+    is far below T_p (its inertia is too small to lift it at 95 Hz)."""
+    text = PAIR.replace("harmonics = [[12, 10, 0]]", f"harmonics = [[12, {amplitude!r}, 0]]")
+    run = em.simulate(built(tmp_path, text), initial="static", t_end=0.05, rtol=1e-9)
+    if rattles:
+        main = run.contact_events("crank_fip")
+        late = main.is_impact & (main.t >= 0.01)
+        assert late.sum() > 0 and set(main.after[late]) == {-1, 1}
+        assert np.all(run.mesh_state("crank_fip_half") == -1)
+    else:
+        assert impacts(run, "crank_fip", 0.0) == impacts(run, "crank_fip_half", 0.0) == 0
+        assert np.all(run.mesh_state("crank_fip_half") == -1)
+        assert np.all(run.mesh_state("crank_fip") == 1)
