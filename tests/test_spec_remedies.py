@@ -27,6 +27,8 @@ from test_remedies import HALF_B, K_MESH, K_SCISSOR, R_B, scissor_urdf
 
 MODULE = 2 * R_B / (30 * math.cos(math.radians(20.0)))     # base radius R_B at 30 teeth
 SPEED = 50.0                                                 # rad/s of the crank
+# a solid steel disc of the pitch diameter, 20 mm wide: rho pi/4 d^2 b d^2 / 8
+STEEL_HALF = 7850 * math.pi / 4 * (30 * MODULE) ** 4 * 0.02 / 8
 SCISSOR = "{ preload = 20, stiffness = 100, inertia = 0.0005, damping = 0.01 }"
 
 PAIR = f"""\
@@ -202,3 +204,140 @@ def test_spec_scissor_preload_above_the_load_fluctuation_stops_the_rattle(tmp_pa
         assert impacts(run, "crank_fip", 0.0) == impacts(run, "crank_fip_half", 0.0) == 0
         assert np.all(run.mesh_state("crank_fip_half") == -1)
         assert np.all(run.mesh_state("crank_fip") == 1)
+
+
+@pytest.mark.parametrize("value, key, message", [
+    ("{ preload = -20, stiffness = 100, inertia = 0.0005 }", "scissor",
+     "scissor: 'preload' must be > 0 N m, got -20.0"),
+    ("{ preload = 20, stiffnes = 100, inertia = 0.0005 }", "scissor",
+     "scissor: unknown key 'stiffnes'; did you mean 'stiffness'?"),
+    ("{ preload = 20, stiffness = 100 }", "scissor", "scissor: needs 'inertia'"),
+    ("{ preload = 20, stiffness = 100, inertia = 0.0005, damping = -1 }", "scissor",
+     "scissor: 'damping' must be >= 0 N m s/rad, got -1.0"),
+    ("{ preload = 20, stiffness = 100, inertia = 5 }", "scissor",
+     "scissor: 'inertia' 5 kg m^2 is that of a steel half at least as wide as the gear "
+     f"({STEEL_HALF:.6g} kg m^2 at the face width 20 mm); the half is the thinner part"),
+    ("20", "scissor", "'scissor' must be a table { preload = N m, stiffness = N m/rad, "
+                      "inertia = kg m^2 }"),
+])
+def test_bad_scissor_values_name_file_line_and_key(tmp_path, value, key, message):
+    text = PAIR.replace(SCISSOR, value)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(SpecError) as info:
+        read_spec(path, shown="bad.toml")
+    assert str(info.value) == f"bad.toml:{line_of(text, 'scissor = ')}: gear 'fip': {message}"
+
+
+def test_scissor_without_a_drive_is_refused_in_one_line(tmp_path):
+    text = PAIR[:PAIR.index("[drive]")]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(SpecError) as info:
+        read_spec(path, shown="bad.toml")
+    assert str(info.value) == (f"bad.toml:{line_of(text, 'scissor = ')}: gear 'fip': scissor: "
+                               f"needs a [drive]: which flank the load presses follows the "
+                               f"power flow from the drive gear")
+
+
+IDLER = """\
+[train]
+name = "journal_pair"
+
+[defaults]
+module = 0.003
+face_width = 0.025
+backlash = 100e-6
+bearing_stiffness = 2e8
+damping_ratio = 0.1
+
+[[gear]]
+name = "crank"
+teeth = 36
+at = [0, 0]
+
+[[gear]]
+name = "idler"
+teeth = 48
+bore = 0.04
+mesh_with = "crank"
+angle = 90
+journal = JOURNAL
+
+[drive]
+gear = "crank"
+speed_rpm = 1200
+
+[[load]]
+name = "drag"
+gear = "idler"
+torque = 5
+"""
+JOURNAL = ("{ clearance = 50e-6, viscosity = 0.01, length = 0.02, diameter = 0.04, "
+           "contact_stiffness = 1e9, contact_damping = 200 }")
+
+
+def test_spec_journal_replaces_the_bearing_springs_by_the_journal_element(tmp_path):
+    """Built and loaded: one <em:journal> on idler_x idler_y with the given numbers (film
+    speed of idler_rot), no <em:bearing> left on those joints, the crank's kept."""
+    model = built(tmp_path, IDLER.replace("JOURNAL", JOURNAL), "journal.toml")
+    (journal,) = model.journals
+    assert (journal.joint_x, journal.joint_y, journal.rotation) == ("idler_x", "idler_y",
+                                                                    "idler_rot")
+    assert (journal.clearance, journal.viscosity, journal.length, journal.diameter,
+            journal.contact_stiffness, journal.contact_damping, journal.law) == (
+        50e-6, 0.01, 0.02, 0.04, 1e9, 200.0, "short_bearing")
+    assert sorted(b.joint for b in model.bearings) == ["crank_x", "crank_y"]
+    assert "journal idler_x idler_y: clearance 50 um" in model.describe()
+    dry = built(tmp_path, IDLER.replace("JOURNAL", "{ clearance = 50e-6, law = \"none\", "
+                                        "contact_stiffness = 1e9 }"), "dry.toml")
+    assert (dry.journals[0].law, dry.journals[0].contact_damping) == ("none", 0.0)
+
+
+@pytest.mark.parametrize("change, key, message", [
+    ((JOURNAL, JOURNAL.replace("clearance = 50e-6", "clearance = 50")), "journal",
+     "journal: 'clearance' 50 m is implausible for a bushing (25-75 um); was it given in um "
+     "or mm?"),
+    ((JOURNAL, JOURNAL.replace("viscosity", "viscosty")), "journal",
+     "journal: unknown key 'viscosty'; did you mean 'viscosity'?"),
+    ((JOURNAL, JOURNAL.replace("contact_damping = 200", "law = \"none\"")), "journal",
+     "journal: 'viscosity' needs law = \"short_bearing\""),
+    ((JOURNAL, JOURNAL.replace("contact_damping = 200", "law = \"petroff\"")), "journal",
+     "journal: 'law' must be one of none, short_bearing, got 'petroff'"),
+    ((JOURNAL, JOURNAL.replace("diameter = 0.04", "diameter = 0.2")), "journal",
+     "journal: 'diameter' 0.2 m does not fit inside the gear (root diameter about 0.1365 m)"),
+    ((JOURNAL, JOURNAL.replace("contact_stiffness = 1e9", "contact_stiffness = 0")), "journal",
+     "journal: 'contact_stiffness' must be > 0 N/m, got 0.0"),
+    (("journal = {", "bearings = false\njournal = {"), "journal",
+     "journal: needs a gear on its own bearings (free x, y joints); this gear has "
+     "bearings = false"),
+    (("journal = {", "bearing_stiffness = 1e8\njournal = {"), "bearing_stiffness = 1e8",
+     "'bearing_stiffness': the journal replaces the bearing springs; give one of them"),
+])
+def test_bad_journal_values_name_file_line_and_key(tmp_path, change, key, message):
+    text = IDLER.replace("JOURNAL", JOURNAL).replace(*change)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(SpecError) as info:
+        read_spec(path, shown="bad.toml")
+    needle = key if "=" in key else key + " = "
+    assert str(info.value) == f"bad.toml:{line_of(text, needle)}: gear 'idler': {message}"
+
+
+def test_journal_on_a_compound_gear_is_refused_in_one_line(tmp_path):
+    text = IDLER.replace("JOURNAL", JOURNAL).replace('[drive]', '''[[gear]]
+name = "idler_b"
+teeth = 30
+shaft = "idler"
+plane = 2
+journal = { clearance = 50e-6, law = "none", contact_stiffness = 1e9 }
+
+[drive]''')
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(SpecError) as info:
+        read_spec(path, shown="bad.toml")
+    line = line_of(text, 'journal = { clearance = 50e-6, law')
+    assert str(info.value) == (f"bad.toml:{line}: gear 'idler_b': journal: a compound gear "
+                               f"sits on the bearings of its shaft's gear 'idler'; put the "
+                               f"journal there")
