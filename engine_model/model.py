@@ -602,6 +602,9 @@ class GearTrain:
             lines.append(f"  drive on {d.joint}: {d.speed:.6g} rad/s{extra}")
         for a in self.absorbers:
             lines += a.describe_lines(self)
+        from .scissor import scissors
+        for sc in scissors(self):
+            lines += sc.describe_lines()
         if self.initial_velocity:
             lines.append("  initial velocities (rad/s or m/s): " + ", ".join(
                 f"{n} {v:.6g}" + (" (nominal)" if n in self.nominal_initial else "")

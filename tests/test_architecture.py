@@ -23,7 +23,7 @@ LAYERS = [
     ("base", ["errors", "atomic", "xmlsafe", "paths", "gears", "gear_fit", "version"]),
     # pure laws of arrays (numpy and numba twins); they know no System, so any layer may use them
     ("laws", ["physics", "physics.contact", "physics.tables", "physics.jit", "physics.journal"]),
-    ("description", ["model", "tables", "attributes", "absorber", "journal_bearing"]),
+    ("description", ["model", "tables", "attributes", "absorber", "journal_bearing", "scissor"]),
     ("reader", ["elements", "kinematics", "geometry", "loader", "spec", "table_sources", "spec_source", "remedy_reader"]),
     ("system", ["system"]),
     ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),

@@ -341,3 +341,18 @@ journal = { clearance = 50e-6, law = "none", contact_stiffness = 1e9 }
     assert str(info.value) == (f"bad.toml:{line}: gear 'idler_b': journal: a compound gear "
                                f"sits on the bearings of its shaft's gear 'idler'; put the "
                                f"journal there")
+
+
+def test_check_lists_the_scissor_with_its_static_tooth_forces(tmp_path):
+    """``check`` of the spec itself: the half, the spring and, per partner, the flanks and
+    the static tooth force preload / r_b = 20 / 0.05 = 400 N on each."""
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    path = tmp_path / "pair.toml"
+    path.write_text(PAIR)
+    out = CliRunner().invoke(main, ["check", str(path)])
+    assert out.exit_code == 0, out.output
+    assert ("scissor on fip: half fip_half on fip_scissor, preload 20 N m, spring 100 N m/rad, "
+            "0.01 N m s/rad") in out.stdout
+    assert (f"crank_fip_half (fip_half, back flank) against crank_fip (fip, drive flank): static "
+            f"tooth force {20 / R_B:.6g} N on each, equal and opposite") in out.stdout
