@@ -574,3 +574,91 @@ def test_exported_page_draws_turning_gears_and_flashes_offline(idler_run, chromi
     assert colour_fraction(pictures["dark"], drive_colour, min_sat=0.6) < 2e-5
     changed = np.abs(pictures["lit"].astype(int) - pictures["dark"].astype(int)).max(axis=2) > 40
     assert changed.mean() > 0.005                                # the gears have turned
+
+
+# ------------------------------------------------------------------------------ remedies
+
+def _hermite_at(run, joint, t):
+    """The run's samples of ``joint`` joined by cubic Hermite pieces, at t."""
+    from scipy.interpolate import CubicHermiteSpline
+    keep = np.r_[True, np.diff(run.t) > 0]
+    return CubicHermiteSpline(run.t[keep], run.q(joint)[keep], run.v(joint)[keep])(t)
+
+
+@pytest.fixture(scope="module")
+def scissor_scene(tmp_path_factory):
+    """The scissor pair of tests/test_spec_remedies.py, built from its spec, 0.02 s from the
+    static state, drawn at its true motion (exaggerate 1)."""
+    import test_spec_remedies as remedies
+    model = remedies.built(tmp_path_factory.mktemp("scissor"))
+    run = em.simulate(model, initial="static", t_end=0.02, rtol=1e-9)
+    return run, scene_mod.build_scene(run, model, slowdown=2.0, fps=120)
+
+
+def test_scissor_half_is_drawn_thin_in_front_of_its_gear_turning_by_its_twist(scissor_scene):
+    """The half: 0.4 of fip's 20 mm face width, blue, no bearing of its own, its middle
+    0.01 + 0.004 + 0.0005 m in front of fip's mid-plane (the model puts both in one plane),
+    and turned against fip by the run's twist fip_scissor at each frame."""
+    run, sc = scissor_scene
+    gears = {g.link: g for g in sc.gears}
+    half, main = gears["fip_half"], gears["fip"]
+    assert half.form.face_width == pytest.approx(0.4 * 0.02, rel=1e-15)
+    assert half.colour == layout.SCISSOR_COLOUR != main.colour
+    assert "fip_half" not in {b.gear for b in sc.bearings}
+    for k in (0, sc.nframes // 2, sc.nframes - 1):
+        pose_main = sc.poses[k, sc.link_index("fip")] @ main.in_link
+        pose_half = sc.poses[k, sc.link_index("fip_half")] @ half.in_link
+        offset = pose_half[:3, 3] - pose_main[:3, 3]
+        assert offset == pytest.approx(0.0145 * pose_main[:3, 2], abs=1e-12)
+        turn = pose_main[:3, :3].T @ pose_half[:3, :3]
+        twist = _hermite_at(run, "fip_scissor", sc.t[k])
+        tooth_phase = math.atan2(*(main.in_link[:3, :3].T @ half.in_link[:3, 0])[[1, 0]])
+        assert math.atan2(turn[1, 0], turn[0, 0]) == pytest.approx(
+            math.remainder(twist + tooth_phase, 2 * math.pi), abs=1e-9)
+
+
+def test_journal_is_drawn_as_its_clearance_circle_and_the_centre_path(tmp_path) -> None:
+    """The journal model of tests/test_spec_remedies.py drawn over a run of its twin on
+    bearing springs (the journal's own dynamics do not run yet; the joints are the same):
+    the circle of S c about the bushing centre (0, 0.126) m on the idler's front face
+    (0.0125 + 0.0003 m), S = max(X, 0.6 r_s / c) with r_s the drawn shaft radius; the path
+    at frame k is that centre + S (x(t_k), y(t_k), 0) from the run's idler_x, idler_y."""
+    import test_spec_remedies as remedies
+    journal = remedies.built(tmp_path, remedies.IDLER.replace("JOURNAL", remedies.JOURNAL),
+                             "journal.toml")
+    springs = remedies.built(tmp_path, remedies.IDLER.replace("journal = JOURNAL", ""),
+                             "springs.toml")
+    run = em.simulate(springs, t_end=0.02)
+    sc = scene_mod.build_scene(run, journal, exaggerate=10.0, slowdown=1.0, fps=240)
+    (part,) = sc.journals
+    shaft = {g.link: g for g in sc.gears}["idler"].shaft_radius
+    scale = max(10.0, 0.6 * shaft / 50e-6)
+    assert part.scale == pytest.approx(scale, rel=1e-15)
+    centre = np.array([0.0, 0.126, 0.0128])
+    assert part.centre == pytest.approx(centre, abs=1e-12)
+    assert np.linalg.norm(part.ring() - centre, axis=1) == pytest.approx(scale * 50e-6,
+                                                                         rel=1e-12)
+    for k in range(sc.nframes):
+        true = np.array([_hermite_at(run, "idler_x", sc.t[k]),
+                         _hermite_at(run, "idler_y", sc.t[k]), 0.0])
+        assert part.path[k] == pytest.approx(centre + scale * true, abs=1e-12)
+    assert np.ptp(part.path[:, :2], axis=0).max() > 0         # the centre does move
+    meshcat = em_viewer().import_meshcat()
+    from engine_model.viewer.commands import RecordingWindow
+    from engine_model.viewer.draw import draw_scene
+    window = RecordingWindow()
+    draw_scene(meshcat.Visualizer(window=window), sc)
+    paths = window.store.paths()
+    for node in ("ring", "path", "centre"):
+        assert f"/meshcat/journals/idler/{node}" in paths
+
+
+def test_exported_scissor_page_shows_the_blue_half(scissor_scene, chromium, tmp_path) -> None:
+    """Headless chromium sees the half: its blue covers part of the picture (a gear face
+    seen nearly head-on, 10 % of it would be drawn thin; 0.5 % is far from 0)."""
+    run, _ = scissor_scene
+    out = em_viewer().export_html(run, tmp_path / "scissor.html", slowdown=2.0)
+    img = screenshot(chromium, f"{out.path.as_uri()}#t=0.01&overlay=0&controls=0",
+                     tmp_path / "scissor.png")
+    assert colour_fraction(img, layout.SCISSOR_COLOUR) > 0.005
+    assert colour_fraction(img, layout.GEAR_COLOURS[0]) > 0.005          # the crank

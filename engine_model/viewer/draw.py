@@ -10,6 +10,8 @@ Scene paths (under the visualizer's root, ``/meshcat``):
         gear, shaft              on a gear link (the node turns with it)
         bearing_<gear>/front|back  on the link the gear's joint hangs from (its carrier)
         pendulum                 on an absorber's pendulum link: a disc at its mass
+    journals/<gear>/ring|path|centre   a journal bearing: clearance circle, the path of the
+                                 journal's centre, the centre now (viewer/remedies.py)
     impacts/<mesh>/drive|back    the flash discs of each tooth mesh, at its pitch point
 The root node carries ``scene.root`` (the train centred, its gears' axis towards the camera).
 """
@@ -19,6 +21,9 @@ import numpy as np
 
 from .flashes import FLANK_COLOURS
 from .layout import BEARING_COLOUR, CAMERA_FOV_DEG, SHAFT_COLOUR
+
+JOURNAL_COLOUR = 0x202428               # the clearance circle
+JOURNAL_PATH_COLOUR = 0x7cb342          # the journal centre's path and dot
 from .scene import Scene
 
 FLANKS = ("drive", "back")
@@ -57,6 +62,7 @@ def draw_scene(vis, scene: Scene) -> None:
     g = mc.geometry
     vis["train"].delete()
     vis["impacts"].delete()
+    vis["journals"].delete()
     vis.set_transform(scene.root)
     # the page's own background shows through (meshcat's gradient texture renders black in
     # some WebGL implementations)
@@ -89,6 +95,14 @@ def draw_scene(vis, scene: Scene) -> None:
         train[p.link]["pendulum"].set_object(g.Cylinder(p.thickness, p.radius),
                                              g.MeshPhongMaterial(color=BEARING_COLOUR))
         train[p.link]["pendulum"].set_transform(p.in_link @ _Y_TO_Z)
+    for j in scene.journals:
+        node = vis["journals"][j.gear]
+        node["ring"].set_object(g.LineLoop(g.PointsGeometry(j.ring().T.astype(np.float32)),
+                                           g.LineBasicMaterial(color=JOURNAL_COLOUR)))
+        node["path"].set_object(g.Line(g.PointsGeometry(j.path.T.astype(np.float32)),
+                                       g.LineBasicMaterial(color=JOURNAL_PATH_COLOUR)))
+        node["centre"].set_object(g.Sphere(0.08 * j.ring_radius),
+                                  g.MeshBasicMaterial(color=JOURNAL_PATH_COLOUR))
     for mesh in scene.meshes:
         node = vis["impacts"][mesh.name]
         node.set_transform(mesh.placement)
@@ -113,6 +127,10 @@ def draw_frame(vis, scene: Scene, i: int) -> None:
     poses = scene.poses[i]
     for k, link in enumerate(scene.links):
         train[link].set_transform(poses[k])
+    for j in scene.journals:
+        T = np.eye(4)
+        T[:3, 3] = j.path[i]
+        vis["journals"][j.gear]["centre"].set_transform(T)
     for j, mesh in enumerate(scene.meshes):
         node = vis["impacts"][mesh.name]
         for f, flank in enumerate(FLANKS):

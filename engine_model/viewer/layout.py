@@ -20,6 +20,7 @@ LAYOUT_TOLERANCE = 0.02                 # drawn pitch circles must fit the centr
 GEAR_COLOURS = (0xd9a441, 0x4fa36c, 0x8e6fd1, 0xc0623a, 0x3a9fa6, 0xb0b63c, 0xc45c8e)
 SHAFT_COLOUR = 0x9aa0a6
 BEARING_COLOUR = 0x4f5358
+SCISSOR_COLOUR = 0x3f6fd8               # the free half of a scissor gear (a hue no gear has)
 CAMERA_FOV_DEG = 30.0                   # vertical field of view of the viewer's camera
 CAMERA_TILT_DEG = 8.0                   # off the gear axis, so that the faces show width
 ASPECT = 1.45                           # width / height the framing assumes
@@ -270,10 +271,13 @@ def camera_view(lay: Layout, forms: dict[str, ToothForm]
 
 
 def drawn_parts(train: GearTrain, lay: Layout, forms: dict[str, ToothForm],
-                mean_axis: np.ndarray
+                mean_axis: np.ndarray, offsets: dict[str, float] | None = None
                 ) -> tuple[list[GearPart], list[BearingPart], list[MeshPart]]:
     """The gears (teeth turned by ``tooth_phases``), their bearings and the meshes' flash
-    discs, each placed in the link it moves with."""
+    discs, each placed in the link it moves with. ``offsets``: gears drawn shifted along
+    their axis by so much (m; the halves of scissor gears, viewer/remedies.py), with the
+    colour SCISSOR_COLOUR and no bearing of their own."""
+    offsets = offsets or {}
     world_frames = {}
     for k, link in enumerate(lay.gear_links):
         F = np.zeros((3, 4))
@@ -288,10 +292,13 @@ def drawn_parts(train: GearTrain, lay: Layout, forms: dict[str, ToothForm],
         place = np.eye(4)
         place[:3, :3] = frame_from_axis(lay.local_axis[link]) @ np.array(
             [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        place[:3, 3] = offsets.get(link, 0.0) * place[:3, 2]
         vertices, faces = gear_mesh(form)
-        gears.append(GearPart(link, lay.joints[link].name, form,
-                              GEAR_COLOURS[k % len(GEAR_COLOURS)], place, vertices, faces,
+        colour = SCISSOR_COLOUR if link in offsets else GEAR_COLOURS[k % len(GEAR_COLOURS)]
+        gears.append(GearPart(link, lay.joints[link].name, form, colour, place, vertices, faces,
                               form.bore_radius))
+        if link in offsets:
+            continue
         carrier = lay.joints[link].parent
         in_carrier = np.linalg.inv(lay.start[lay.links.index(carrier)]) @ lay.start[k] @ place
         length = 0.35 * form.face_width
@@ -307,7 +314,8 @@ def drawn_parts(train: GearTrain, lay: Layout, forms: dict[str, ToothForm],
         across = cb - ca
         across = across - axis * (axis @ across)
         point = ca + across * fa.pitch_radius / (fa.pitch_radius + fb.pitch_radius)
-        point = point + axis * (0.5 * max(fa.face_width, fb.face_width) + 0.4e-3)
+        shift = max(offsets.get(mesh.gear_a, 0.0), offsets.get(mesh.gear_b, 0.0), key=abs)
+        point = point + axis * (0.5 * max(fa.face_width, fb.face_width) + 0.4e-3 + shift)
         place = np.eye(4)
         place[:3, :3] = frame_from_axis(axis)
         place[:3, 3] = point

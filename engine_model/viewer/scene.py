@@ -23,6 +23,7 @@ from ..run import Run
 from .flashes import impact_flashes
 from .layout import (BearingPart, GearPart, MeshPart, PendulumPart, camera_view, drawn_parts,
                      gear_forms, pendulum_parts, start_layout)
+from .remedies import JournalPart, journal_parts, scissor_halves
 from .motion import (DEFAULT_FPS, frame_times, hermite, linear_interpolation, nominal_speeds,
                      parse_window, shown_coordinates)
 
@@ -51,6 +52,7 @@ class Scene:
     strength: str = "impulse"         # what impulse_ref measures: "impulse" or "momentum"
     notes: tuple[str, ...] = field(default=())
     pendulums: tuple[PendulumPart, ...] = ()   # absorber pendulums, links after ``links``
+    journals: tuple[JournalPart, ...] = ()     # journal bearings: clearance circle, path
 
     @property
     def nframes(self) -> int:
@@ -119,7 +121,8 @@ def build_scene(run: Run, model: GearTrain | str | None = None, *,
     lay = start_layout(train, kin, q_start)
     forms, notes = gear_forms(train, lay.centres, lay.axes)
     root, camera, mean_axis = camera_view(lay, forms)
-    gears, bearings, meshes = drawn_parts(train, lay, forms, mean_axis)
+    forms, offsets = scissor_halves(train, forms, lay, mean_axis)
+    gears, bearings, meshes = drawn_parts(train, lay, forms, mean_axis, offsets)
 
     column = {g.link: index[lay.joints[g.link].name] for g in train.gears}
     t_frames, slowdown = frame_times(run, [(g.teeth, column[g.link]) for g in train.gears],
@@ -132,6 +135,7 @@ def build_scene(run: Run, model: GearTrain | str | None = None, *,
     rotational = np.array([u == "rad" for u in run.joint_units])
     shown = shown_coordinates(q, q_start, omega, rotational, weights, exaggerate)
     pendulums = pendulum_parts(train, forms)
+    journals = journal_parts(train, kin, lay, forms, q, names, exaggerate, mean_axis)
     for p in pendulums:                         # swings are shown as they are, not magnified
         shown[:, index[p.joint]] = q[:, index[p.joint]]
     links = lay.links + tuple(p.link for p in pendulums)
@@ -148,4 +152,5 @@ def build_scene(run: Run, model: GearTrain | str | None = None, *,
                  camera_position=camera, fps=int(fps), slowdown=slowdown,
                  exaggerate=float(exaggerate), window=(t0, t1), t=t_frames, poses=poses,
                  flash=flash, speeds_rpm=speeds, impulse_ref=reference, impacts=impacts,
-                 strength=source, notes=tuple(notes), pendulums=tuple(pendulums))
+                 strength=source, notes=tuple(notes), pendulums=tuple(pendulums),
+                 journals=tuple(journals))
