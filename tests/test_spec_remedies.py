@@ -356,3 +356,62 @@ def test_check_lists_the_scissor_with_its_static_tooth_forces(tmp_path):
             "0.01 N m s/rad") in out.stdout
     assert (f"crank_fip_half (fip_half, back flank) against crank_fip (fip, drive flank): static "
             f"tooth force {20 / R_B:.6g} N on each, equal and opposite") in out.stdout
+
+
+# --- the reference engine (a camshaft spec: engine_model.reference_engine's writer) -------
+REMEDIES = {
+    'note = "FIP shaft, two-lobe cam, coupling"':
+        "scissor = { preload = 30, stiffness = 200, inertia = 5e-4, damping = 0.02 }",
+    'note = "idler 3"':
+        "journal = { clearance = 50e-6, viscosity = 0.01, length = 0.02, diameter = 0.045, "
+        "contact_stiffness = 1e9, contact_damping = 200 }",
+    'note = "camshaft gear (camshaft: own bodies)"':
+        "absorber = { count = 4, mass = 0.1, pivot_radius = 0.06, length = 0.015 }",
+}
+
+
+def test_reference_engine_builds_the_remedies_of_its_spec(tmp_path):
+    """urdf/timing_train_i6.toml with a scissor on the FIP gear, a journal on idler 3 (its
+    bearing springs dropped) and an absorber on the cam gear, built by the reference
+    engine's writer: each is in the model, and its quasi-static initial state puts the
+    scissor half on its flank. Reference for the flanks: fip is gear_b of idler1_fip and
+    turns counter-clockwise (omega > 0), driven, so the mesh's torque on it, -r_b F, is > 0:
+    F < 0, the back flank for the main half, the drive flank (+1) for the half."""
+    import shutil
+    from engine_model.reference_engine import build_urdf as build_engine
+    from engine_model.rhs import kinematics
+    from engine_model.physics.contact import contact_state
+    from conftest import ROOT
+    shutil.copytree(ROOT / "torques", tmp_path / "torques")
+    (tmp_path / "urdf").mkdir()
+    (tmp_path / ".engine-model-root").touch()
+    text = (ROOT / "urdf" / "timing_train_i6.toml").read_text()
+    for anchor, key in REMEDIES.items():
+        assert anchor in text
+        text = text.replace(anchor, f"{key}\n{anchor}")
+    text = text.replace("bearing_stiffness = 2.5e8      # hydrodynamic journal bearing\n"
+                        "bearing_damping_ratio = 0.20\njournal", "journal")
+    spec = tmp_path / "urdf" / "remedies.toml"
+    spec.write_text(text)
+    out = spec.with_suffix(".urdf")
+    out.write_text(build_engine(spec, out))
+    model = em.load_model(out)
+    meshes = {m.name: m for m in model.meshes}
+    assert meshes["idler1_fip_half"].flanks == "drive"
+    assert (meshes["idler1_fip_half"].gear_a, meshes["idler1_fip_half"].gear_b) == (
+        "idler1a_gear", "fip_half")
+    assert {j.name: j.parent for j in model.joints}["fip_scissor"] == "fip_gear"
+    assert [(s.joint, s.preload) for s in model.springs if s.joint == "fip_scissor"] == [
+        ("fip_scissor", -30.0)]
+    (journal,) = model.journals
+    assert (journal.joint_x, journal.joint_y, journal.clearance) == ("idler3_x", "idler3_y",
+                                                                     50e-6)
+    assert not {"idler3_x", "idler3_y"} & {b.joint for b in model.bearings}
+    (absorber,) = model.absorbers
+    assert (absorber.gear, absorber.count) == ("cam_gear", 4)
+    free = model.replace(journals=())          # the journal's dynamics do not run yet
+    sys_ = build_system(free)
+    k = kinematics(sys_, 0.0, sys_.initial_state())
+    state = dict(zip(sys_.mesh_names, contact_state(
+        k.d, k.d_back, sys_.mesh_half_backlash, sys_.mesh_two_sided, sys_.mesh_drive_flank)))
+    assert (state["idler1_fip"], state["idler1_fip_half"]) == (-1, 1)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -23,7 +24,10 @@ from scipy.interpolate import CubicSpline
 
 from engine_model.loader import CAM_COLUMNS, LOAD_COLUMNS
 from engine_model.paths import resolve_reference
+from engine_model.spec.remedies import half_link, half_mesh
 from engine_model.spec.valves import valve_statics
+from engine_model.spec.writer import (absorber_bodies, absorber_element, journal_element,
+                                      scissor_half, scissor_spring)
 from engine_model.tables import read_periodic_table
 
 from .layout import disc_blank
@@ -107,7 +111,7 @@ class Parts:
         s = self.spec
         out = ['<?xml version="1.0"?>', "<!-- " + self.note.replace("--", "- -") + " -->",
                f'<robot name="{s.name}" xmlns:em="{NS}">', '  <link name="world"/>']
-        out += [self.gear(g) for g in s.gears]
+        out += [self.gear(g, statics) for g in s.gears]
         bodies, couplings = self.camshaft()
         n = len(self.cam.segments)
         out.append(f"  <!-- camshaft: {COUNT.get(n, n)} segments on absolute rotations, coupled "
@@ -127,14 +131,22 @@ class Parts:
             damp = (f'damping="{m.damping:.6g}"' if m.damping is not None
                     else f'damping_ratio="{m.damping_ratio:g}"')
             law = f' law="{m.law}"' if m.law != "thesis" else ""
-            out.append(f'  <em:mesh name={quoteattr(m.name)} gear_a="{m.gear_a}_gear" '
-                       f'gear_b="{m.gear_b}_gear" stiffness="{stiff}" {damp} '
-                       f'backlash="{m.backlash:.6g}" line_of_action="auto"{law}/>')
+            ends = {n: f"{n}_gear" for n in (m.gear_a, m.gear_b)}
+            for name, a, b, side in [(m.name, ends[m.gear_a], ends[m.gear_b], "")] + [
+                    (half_mesh(m.name), *(half_link(n) if n == g.name else ends[n]
+                                          for n in (m.gear_a, m.gear_b)),
+                     f' flanks="{g.scissor.half_flank}"')
+                    for g in (self.by[m.gear_a], self.by[m.gear_b]) if g.scissor is not None]:
+                out.append(f'  <em:mesh name={quoteattr(name)} gear_a="{a}" '
+                           f'gear_b="{b}" stiffness="{stiff}" {damp} '
+                           f'backlash="{m.backlash:.6g}" line_of_action="auto"{law}{side}/>')
         for g in s.gears:
             if g.shaft_of and g.shaft_stiffness is not None:
                 out.append(f'  <em:spring joint="{self.joint[g.shaft_of]}_hub" '
                            f'stiffness="{g.shaft_stiffness:.6g}" '
                            f'damping="{g.shaft_damping:.6g}"/>')
+            if g.scissor is not None:
+                out += ["  " + line for line in scissor_spring(g)]
         out += couplings
         out += elements
         out.append("  <!-- loads; a load's sign along its joint is its scale: loads oppose the "
@@ -164,9 +176,11 @@ class Parts:
         out.append("</robot>")
         return "\n".join(out) + "\n"
 
-    def gear(self, g) -> str:
+    def gear(self, g, statics: bool = False) -> str:
         """A gear's link on its x, y bearing joints and its rotation (a compound gear: on its
-        carrier's hub joint)."""
+        carrier's hub joint), with the remedies of its spec (engine_model/spec/writer.py's
+        pieces: scissor half, absorber pendulums, journal; the statics' draft has no journal,
+        its bearings are held)."""
         mass, inertia = disc_blank(STEEL_DENSITY, g.pitch_diameter, g.bore, g.face_width)
         link = f"{g.name}_gear"
         added = g.inertia - inertia
@@ -176,6 +190,11 @@ class Parts:
                  f"{g.face_width * 1e3:.0f} mm, bore {g.bore * 1e3:.0f} mm: blank {mass:.4g} kg, "
                  f"{inertia:.4g} kg m^2; {g.note} {added:g} kg m^2 -->"]
         body = f'  <link name="{link}">{inertial_xml(g.mass, g.inertia)}\n    {gear}</link>'
+        if g.scissor is not None:
+            body += "".join("\n  " + line for line in scissor_half(g, link, gear))
+        if g.absorber is not None:
+            a = replace(g.absorber, gear=link)
+            body += "".join("\n  " + line for line in absorber_bodies(a) + [absorber_element(a)])
         if g.shaft_of:
             dz = g.centre[2] - self.by[g.shaft_of].centre[2]
             lines.append(body)
@@ -187,7 +206,8 @@ class Parts:
         j = self.joint[g.name]
         k, c = g.bearing_stiffness, g.bearing_damping
         x, y, z = g.centre
-        bearing = f'<em:bearing stiffness="{k:g}" damping="{c:.6g}"/>'
+        bearing = (f'<em:bearing stiffness="{k:g}" damping="{c:.6g}"/>' if g.journal is None
+                   else "<!-- in the journal below -->")
         lines += [
             f'  <link name="{j}_cx"/><link name="{j}_cy"/>', body,
             f'  <joint name="{j}_x" type="prismatic"><parent link="world"/><child '
@@ -197,6 +217,8 @@ class Parts:
             f'link="{j}_cy"/><axis xyz="0 1 0"/>{limit_xml()}\n    {bearing}</joint>',
             f'  <joint name="{j}_rot" type="continuous"><parent link="{j}_cy"/><child '
             f'link="{link}"/><axis xyz="0 0 1"/></joint>']
+        if g.journal is not None and not statics:
+            lines.append("  " + journal_element(g, f"{j}_x", f"{j}_y"))
         return "\n".join(lines)
 
     def camshaft(self) -> tuple[str, list[str]]:

@@ -38,7 +38,9 @@ def static_gear_positions(draft: str) -> dict[str, float]:
     Returns joint -> angle (rad)."""
     model = load_model_text(draft, {})
     s = build_system(model)
-    free = np.setdiff1d(np.flatnonzero(s.joint_rotational), s.drive_dof)
+    # absorber pendulums held radial: their centring is centrifugal, absent from statics
+    swing = [s.joint_names.index(j) for a in model.absorbers for j in a.joints]
+    free = np.setdiff1d(np.flatnonzero(s.joint_rotational), np.r_[s.drive_dof, swing])
     x0 = s.initial_state()
 
     def residual(phi, state):
@@ -46,7 +48,8 @@ def static_gear_positions(draft: str) -> dict[str, float]:
         x[free] = phi
         return RightHandSide(s, state).forces(0.0, x)[2][free]
 
-    state = np.ones(s.nmesh, np.int8)
+    # every mesh on its drive flank to start with, a one-flank mesh on its own flank
+    state = np.where(s.mesh_two_sided | s.mesh_drive_flank, 1, -1).astype(np.int8)
     phi = np.zeros(len(free))
     for _ in range(10):
         r0 = residual(phi, state)
@@ -60,10 +63,11 @@ def static_gear_positions(draft: str) -> dict[str, float]:
         x[free] = phi
         k = kinematics(s, 0.0, x)
         new = np.where(s.mesh_switching, contact_state(k.d, k.d_back, s.mesh_half_backlash,
-                                                       s.mesh_two_sided), 1).astype(np.int8)
+                                                       s.mesh_two_sided,
+                                                       s.mesh_drive_flank), 1).astype(np.int8)
         if np.array_equal(new, state):
             break
-        state = np.where(new == 0, -state, new).astype(np.int8)
+        state = np.where((new == 0) & s.mesh_two_sided, -state, new).astype(np.int8)
     else:
         raise RuntimeError("no static equilibrium of the gear train")
     return {s.joint_names[i]: float(v) for i, v in zip(free, phi)}

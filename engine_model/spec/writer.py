@@ -64,14 +64,7 @@ def write_urdf(spec: TrainSpec, source: str, tables_from: Path | None = None,
             out.append(f'  <em:spring joint="{g.name}_hub" stiffness="{num(g.shaft_stiffness)}" '
                        f'damping="{num(g.shaft_damping)}"/>')
         if g.scissor is not None:
-            sc = g.scissor
-            out.append("  " + comment(
-                f"scissor spring of {g.name}: preload {sc.preload:g} N m given, written with "
-                f"the sign that turns the half onto its {sc.half_flank} flank (tau = -(preload "
-                f"+ k q)); static tooth force preload / r_b on either flank"))
-            out.append(f'  <em:spring joint="{scissor_joint(g.name)}" '
-                       f'stiffness="{num(sc.stiffness)}" damping="{num(sc.damping)}" '
-                       f'preload="{num(sc.signed_preload)}"/>')
+            out += ["  " + line for line in scissor_spring(g)]
     for load in spec.loads:
         out += ["  " + line for line in _load(load, by_name, tables_from, tables_to)]
     if spec.drive is not None:
@@ -110,21 +103,36 @@ def _mesh(m: MeshSpec, name: str, gear_a: str, gear_b: str, flanks: str = "both"
 
 def _half_mesh(m: MeshSpec, g: GearSpec) -> list[str]:
     """The scissor half of gear g with m's partner: m's numbers, one flank only."""
-    sc = g.scissor
     half = half_link(g.name)
     ends = (half, m.gear_b) if m.gear_a == g.name else (m.gear_a, half)
+    return [half_mesh_comment(m, g), _mesh(m, half_mesh(m.name), *ends,
+                                           flanks=g.scissor.half_flank)]
+
+
+def half_mesh_comment(m: MeshSpec, g: GearSpec) -> str:
+    sc = g.scissor
     loaded = ("the load presses it on this mesh" if sc.loaded_mesh in (None, m.name)
               else f"the load presses it on {sc.loaded_mesh}; here the half takes the load "
                    f"side")
-    return [comment(f"scissor half of {g.name} with the partner of {m.name}: touches on the "
-                    f"{sc.half_flank} flank only; the main half's flank is {sc.main_flank} "
-                    f"({loaded})"),
-            _mesh(m, half_mesh(m.name), *ends, flanks=sc.half_flank)]
+    return comment(f"scissor half of {g.name} with the partner of {m.name}: touches on the "
+                   f"{sc.half_flank} flank only; the main half's flank is {sc.main_flank} "
+                   f"({loaded})")
 
 
-def _scissor_half(g: GearSpec, gear_el: str) -> list[str]:
-    """The free half: a link on a continuous joint on g's axis (in g's plane: the model is
-    planar, the axial offset would change nothing), the same tooth data."""
+def scissor_spring(g: GearSpec) -> list[str]:
+    """The preloaded <em:spring> between g and its scissor half."""
+    sc = g.scissor
+    return [comment(f"scissor spring of {g.name}: preload {sc.preload:g} N m given, written "
+                    f"with the sign that turns the half onto its {sc.half_flank} flank (tau = "
+                    f"-(preload + k q)); static tooth force preload / r_b on either flank"),
+            f'<em:spring joint="{scissor_joint(g.name)}" stiffness="{num(sc.stiffness)}" '
+            f'damping="{num(sc.damping)}" preload="{num(sc.signed_preload)}"/>']
+
+
+def scissor_half(g: GearSpec, parent: str, gear_el: str) -> list[str]:
+    """The free half: a link on a continuous joint on the axis of g's link ``parent`` (in
+    g's plane: the model is planar, the axial offset would change nothing), with g's tooth
+    data ``gear_el``."""
     sc, half = g.scissor, half_link(g.name)
     d = g.pitch_diameter
     return [comment(f"scissor half of {g.name}: inertia {sc.inertia:g} kg m^2 given; mass "
@@ -134,7 +142,7 @@ def _scissor_half(g: GearSpec, gear_el: str) -> list[str]:
             f'<inertia ixx="{num(sc.inertia / 2)}" iyy="{num(sc.inertia / 2)}" '
             f'izz="{num(sc.inertia)}" ixy="0" ixz="0" iyz="0"/></inertial>',
             f"  {gear_el}</link>",
-            f'<joint name="{scissor_joint(g.name)}" type="continuous"><parent link="{g.name}"/>'
+            f'<joint name="{scissor_joint(g.name)}" type="continuous"><parent link="{parent}"/>'
             f'<child link="{half}"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/></joint>']
 
 
@@ -215,7 +223,7 @@ def _gear_bodies(g: GearSpec, by_name: dict[str, GearSpec]) -> list[str]:
                  f'izz="{num(j)}" ixy="0" ixz="0" iyz="0"/></inertial>')
     lines.append(f"  {gear_el}</link>")
     if g.scissor is not None:
-        lines += _scissor_half(g, gear_el)
+        lines += scissor_half(g, g.name, gear_el)
     x, y, z = (num(c) for c in g.centre)
     if g.shaft_of:
         carrier = by_name[g.shaft_of]
