@@ -25,7 +25,11 @@ def spec_lines(doc: XmlDocument, spec: TrainSpec) -> XmlDocument:
     _pendulum1), meshes and loads their spec names; children take their parent's line."""
     gears = sorted(((g.name, g.line) for g in spec.gears), key=lambda x: -len(x[0]))
     named = {"mesh": {m.name: m.line for m in spec.meshes},
-             "load": {l.name: l.line for l in spec.loads}}
+             "load": {l.name: l.line for l in spec.loads},
+             "journal": {f"{g.name}_x {g.name}_y": g.journal.line for g in spec.gears
+                         if g.journal is not None}}
+    named["mesh"].update({f"{m.name}_half": g.scissor.line for g in spec.gears if g.scissor
+                          for m in spec.meshes if g.name in (m.gear_a, m.gear_b)})
 
     def of_gear(name: str) -> int | None:
         return next((line for g, line in gears if name == g or name.startswith(g + "_")),
@@ -33,7 +37,7 @@ def spec_lines(doc: XmlDocument, spec: TrainSpec) -> XmlDocument:
     lines: dict[ET.Element, int] = {}
     for element in doc.root:
         tag, a = local_name(element.tag)[1], element.attrib
-        line = (named[tag].get(a.get("name", "")) if tag in named else
+        line = (named[tag].get(a.get("name", a.get("joints", ""))) if tag in named else
                 spec.drive.line if tag == "drive" and spec.drive is not None else
                 of_gear(a.get("name") or a.get("joint") or a.get("gear") or ""))
         if line is not None:
