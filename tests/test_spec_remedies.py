@@ -415,3 +415,25 @@ def test_reference_engine_builds_the_remedies_of_its_spec(tmp_path):
     state = dict(zip(sys_.mesh_names, contact_state(
         k.d, k.d_back, sys_.mesh_half_backlash, sys_.mesh_two_sided, sys_.mesh_drive_flank)))
     assert (state["idler1_fip"], state["idler1_fip_half"]) == (-1, 1)
+
+
+def test_scissor_on_the_drive_gear_takes_the_same_flanks_of_the_mesh(tmp_path):
+    """The loaded flank is the mesh's, whoever carries the scissor: on the crank (the drive
+    gear, turning counter-clockwise, driving fip) the load presses the drive flank
+    (F > 0: the mesh torque -r_a F on the crank opposes its rotation), so the crank's half
+    also takes the back flank, with the same static tooth forces as fip's half (the pair
+    is symmetric: equal radii and mesh; the crank is held by its drive)."""
+    text = PAIR.replace(f"scissor = {SCISSOR}\n", "").replace(
+        "bearings = false\nmass = 1\ninertia = 0.0025\n\n[[gear]]\nname = \"fip\"",
+        f"bearings = false\nmass = 1\ninertia = 0.0025\nscissor = {SCISSOR}\n\n[[gear]]\n"
+        f"name = \"fip\"")
+    model = built(tmp_path, text, "crank.toml")
+    assert {m.name: m.flanks for m in model.meshes} == {"crank_fip": "both",
+                                                        "crank_fip_half": "back"}
+    assert {m.name: (m.gear_a, m.gear_b) for m in model.meshes}["crank_fip_half"] == (
+        "crank_half", "fip")
+    _, _, state, force = static_forces(model)
+    _, _, fip_state, fip_force = static_forces(built(tmp_path))
+    assert state == fip_state == {"crank_fip": 1, "crank_fip_half": -1}
+    for name in force:
+        assert force[name] == pytest.approx(fip_force[name], rel=1e-9)
