@@ -6,7 +6,9 @@ runs in a bushing of radial clearance c: inside the clearance only the oil film 
 with viscosity, length and diameter), beyond it a dry radial contact spring-damper
 (contact_stiffness, contact_damping). The film's speed is the gear's rotation joint's (the
 bushing is fixed): the continuous or revolute joint whose parent is the carrier the y joint
-moves. The element replaces the two joints' <em:bearing> springs.
+moves. The element replaces the two joints' <em:bearing> springs. The film is evaluated up
+to ``eccentricity_limit`` (default 0.95) of the clearance and held there beyond (the stiff
+film near eps = 1 and the reason for the default: engine_model/physics/journal.py).
 
     <em:journal joints="idler_x idler_y" clearance="5e-5" law="short_bearing"
                 viscosity="0.01" length="0.02" diameter="0.05"
@@ -17,16 +19,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .errors import ModelError
+from .physics.journal import ECCENTRICITY_LIMIT
 
 ATTRIBUTES = ("joints", "clearance", "law", "viscosity", "length", "diameter",
-              "contact_stiffness", "contact_damping")
+              "contact_stiffness", "contact_damping", "eccentricity_limit")
 LAWS = ("none", "short_bearing")
 # (attribute, unit, default (None: required), minimum, strictly above it); the film's three
 # only with the film law
 NUMBERS = (("clearance", "m", None, 0.0, True), ("contact_stiffness", "N/m", None, 0.0, True),
            ("contact_damping", "N s/m", 0.0, 0.0, False))
 FILM_NUMBERS = (("viscosity", "Pa s", None, 0.0, True), ("length", "m", None, 0.0, True),
-                ("diameter", "m", None, 0.0, True))
+                ("diameter", "m", None, 0.0, True),
+                ("eccentricity_limit", "", ECCENTRICITY_LIMIT, None, False))
 
 
 @dataclass(frozen=True)
@@ -42,6 +46,7 @@ class Journal:
     viscosity: float = 0.0     # Pa s
     length: float = 0.0        # m
     diameter: float = 0.0      # m
+    eccentricity_limit: float = ECCENTRICITY_LIMIT   # of c: the film is held beyond it
     line: int | None = None
 
     @property
@@ -54,7 +59,8 @@ class Journal:
 
     def describe(self) -> str:
         film = (f", short-bearing film mu = {self.viscosity:g} Pa s, L = {self.length:g} m, "
-                f"D = {self.diameter:g} m, speed of {self.rotation}" if self.has_film
+                f"D = {self.diameter:g} m, held beyond eps {self.eccentricity_limit:g}, speed of "
+                f"{self.rotation}" if self.has_film
                 else ", no oil film")
         return (f"journal {self.joint_x} {self.joint_y}: clearance {self.clearance * 1e6:.6g} "
                 f"um, contact k = {self.contact_stiffness:.6g} N/m, c = "
@@ -97,6 +103,9 @@ def journal_from_element(reader, element, what: str, joints: dict, taken: set) -
     numbers = NUMBERS + (FILM_NUMBERS if law == "short_bearing" else ())
     values = {k: reader.number(element, k, what, unit, default=d, minimum=low, strictly=s)
               for k, unit, d, low, s in numbers}
+    if not 0.0 < values.get("eccentricity_limit", 0.5) < 1.0:
+        raise ModelError(f"{what}: eccentricity_limit must be > 0 and < 1 (the film is "
+                         f"singular at e = c), got {values['eccentricity_limit']:g}")
     if law != "short_bearing":
         for key, *_ in FILM_NUMBERS:
             if key in element.attrib:

@@ -15,13 +15,15 @@ import numpy as np
 
 from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipated_power,
                               contact_force, select_flank, spring_force, stiffness_variation_force)
+from .physics.journal import film_force, journal_deflection
 from .physics.loads import drive_motion, load_torques
 from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .kinematics import Kinematics
 from .system import System
 
 __all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "drive_motion",
-           "element_forces", "kinematics", "load_torques", "stiffness_factors"]
+           "element_forces", "journal_film_forces", "kinematics", "load_torques",
+           "stiffness_factors"]
 
 
 @dataclass
@@ -36,6 +38,8 @@ class Kinematic:
     rate: np.ndarray
     rate_back: np.ndarray
     cam_slope: np.ndarray
+    journal_ux: np.ndarray | None = None     # (..., njournal): e_r, the dry contact's line
+    journal_uy: np.ndarray | None = None
 
     def selected(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return select_flank(state, self.d, self.d_back), select_flank(state, self.rate,
@@ -100,7 +104,39 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
         d_back[..., j] += lift
         rate[..., j] += extra
         rate_back[..., j] += extra
-    return Kinematic(q, v, d, d_back, rate, rate_back, slope)
+    ux = uy = None
+    if sys.has_journals:                  # the dry contacts' deflection e and rate e'
+        e, e_rate, ux, uy = _journal_deflection(q[..., sys.journal_x_dof],
+                                                q[..., sys.journal_y_dof],
+                                                v[..., sys.journal_x_dof],
+                                                v[..., sys.journal_y_dof])
+        d[..., sys.journal_element] += e
+        d_back[..., sys.journal_element] += e
+        rate[..., sys.journal_element] += e_rate
+        rate_back[..., sys.journal_element] += e_rate
+    return Kinematic(q, v, d, d_back, rate, rate_back, slope, ux, uy)
+
+
+_journal_deflection = np.vectorize(journal_deflection, otypes=[float] * 4)
+
+
+def _one_film_force(x, y, vx, vy, omega, viscosity, length, diameter, clearance, limit):
+    if viscosity == 0.0:
+        return 0.0, 0.0
+    return film_force(x, y, vx, vy, omega, viscosity=viscosity, length=length,
+                      diameter=diameter, clearance=clearance, eccentricity_limit=limit)
+
+
+_film_force = np.vectorize(_one_film_force, otypes=[float, float])
+
+
+def journal_film_forces(sys: System, k: Kinematic) -> tuple[np.ndarray, np.ndarray]:
+    """(F_x, F_y) of each journal's oil film (..., njournal), N (0 without a film)."""
+    jx, jy = sys.journal_x_dof, sys.journal_y_dof
+    return _film_force(k.q[..., jx], k.q[..., jy], k.v[..., jx], k.v[..., jy],
+                       k.v[..., sys.journal_rotation_dof], sys.journal_viscosity,
+                       sys.journal_length, sys.journal_diameter, sys.journal_clearance,
+                       sys.journal_eccentricity_limit)
 
 
 def element_forces(sys: System, state: np.ndarray, k: Kinematic):
@@ -162,6 +198,15 @@ class RightHandSide:
         Q = sys.gravity_force - acting @ self._G_active
         for j in lay.cams:
             Q[..., sys.mesh_cam_dof[j]] -= acting[..., j] * k.cam_slope[..., j]
+        p_film = 0.0
+        if sys.has_journals:              # dry contact along e_r, the film on x and y
+            jx, jy = sys.journal_x_dof, sys.journal_y_dof
+            fx, fy = journal_film_forces(sys, k)
+            contact = acting[..., sys.journal_element]
+            for i in range(len(jx)):
+                Q[..., jx[i]] += fx[..., i] - contact[..., i] * k.journal_ux[..., i]
+                Q[..., jy[i]] += fy[..., i] - contact[..., i] * k.journal_uy[..., i]
+            p_film = -(fx * k.v[..., jx] + fy * k.v[..., jy]).sum(axis=-1)
         for j in lay.kvars:
             Q[..., sys.mesh_kvar_dof[j]] -= stiffness_variation_force(
                 state[j], d[..., j], sys.mesh_stiffness[j], f_slope[..., j],
@@ -180,7 +225,7 @@ class RightHandSide:
             Q[..., dof] += tau[..., l]
         p_load = (tau * k.v[..., sys.load_dof]).sum(axis=-1)
         p_diss = ((sys.spring_damping * vb * vb).sum(axis=-1)
-                  + contact_dissipated_power(acting, Fs, rate).sum(axis=-1))
+                  + contact_dissipated_power(acting, Fs, rate).sum(axis=-1) + p_film)
         return k, F, Q, p_load, p_diss
 
     def accelerations(self, t, x, k, Q):

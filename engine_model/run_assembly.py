@@ -25,7 +25,8 @@ def run_parameters(model: GearTrain, sys: System) -> RunParameters:
         a.setflags(write=False)
         return a
     return RunParameters(
-        contact_kind=("tooth",) * len(model.meshes) + ("contact",) * len(model.contacts),
+        contact_kind=("tooth",) * len(model.meshes)
+        + ("contact",) * (len(model.contacts) + len(model.journals)),   # journals: dry contact
         contact_law=frozen(sys.mesh_law, np.int8),
         contact_stiffness=frozen(sys.mesh_stiffness, float),
         contact_damping=frozen(sys.mesh_damping, float),

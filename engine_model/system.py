@@ -7,7 +7,9 @@ is written by hand.
 
 Contact elements: the tooth meshes (rows from Pinocchio's line-of-action Jacobians, one row
 per flank) followed by the joint-space contacts (rows from their coefficients, plus an
-optional cam term); they share one set of ``mesh_*`` arrays.
+optional cam term) and the journals' dry contacts (one-sided, clearance c, deflection the
+eccentricity e = |(x, y)| instead of a Jacobian row: ``journal_*`` arrays); they share one
+set of ``mesh_*`` arrays. A journal's oil film is a force on its x, y joints beside them.
 
 Coordinates: the state keeps each rotation as its deviation from a nominal rotation
 q_nom(t) = q0 + omega_nom t (omega_nom: the initial speeds made kinematically compatible
@@ -62,6 +64,16 @@ class System:
     mesh_kvar_dof: np.ndarray         # int, -1: constant stiffness
     mesh_kvar_knots: tuple[np.ndarray | None, ...]
     mesh_kvar_coefficients: tuple[np.ndarray | None, ...]
+    # journal bearings (engine_model/journal_bearing.py): contact element, joints, film
+    journal_element: np.ndarray       # int: its dry contact's index among the elements
+    journal_x_dof: np.ndarray         # int: the x and y bearing joints and the gear's
+    journal_y_dof: np.ndarray         # rotation (the film's speed)
+    journal_rotation_dof: np.ndarray
+    journal_clearance: np.ndarray     # m, radial
+    journal_viscosity: np.ndarray     # Pa s; 0: no film
+    journal_length: np.ndarray        # m
+    journal_diameter: np.ndarray      # m
+    journal_eccentricity_limit: np.ndarray   # the film is held beyond it
     # springs on joints (bearings included): tau = -(preload + k q + c v)
     spring_dof: np.ndarray
     spring_stiffness: np.ndarray
@@ -104,6 +116,10 @@ class System:
         return bool(np.any(self.mesh_cam_dof >= 0))
 
     @property
+    def has_journals(self) -> bool:
+        return len(self.journal_element) > 0
+
+    @property
     def has_varying_stiffness(self) -> bool:
         return bool(np.any(self.mesh_kvar_dof >= 0))
 
@@ -131,14 +147,36 @@ class System:
         return x
 
 
+@dataclass(frozen=True)
+class _JournalContact:
+    """A journal's dry contact as a contact element: one-sided, never pulling (the
+    elastobacklash law), its clearance in place of a backlash."""
+    journal: object
+
+    @property
+    def name(self) -> str:
+        return self.journal.name
+
+    @property
+    def half_backlash(self) -> float:
+        return self.journal.clearance
+
+    @property
+    def stiffness(self) -> float:
+        return self.journal.contact_stiffness
+
+    @property
+    def damping(self) -> float:
+        return self.journal.contact_damping
+
+    law = "elastobacklash"
+
+
 def build_system(train: GearTrain, fail: Fail | None = None) -> System:
     """Flat arrays of ``train``; ``fail(message, line)`` makes the error to raise."""
     if fail is None:
         def fail(message, line):
             return ModelError(message, train.path, line)
-    for journal in train.journals:                     # engine_model/journal_bearing.py
-        raise fail(f"journal on '{journal.joint_x} {journal.joint_y}': its dynamics are not "
-                   f"validated yet; remove the <em:journal> to run the model", journal.line)
     geo = train_geometry(train, fail)
     kin, q0, M, Minv = geo.kinematics, geo.q0, geo.mass_matrix, geo.mass_inverse
     G_drive, G_back, cam_dof, gravity = geo.jacobian, geo.jacobian_back, geo.cam_dof, geo.gravity_force
@@ -150,11 +188,19 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
     for name, value in train.initial_velocity:
         v0[index[name]] = value
     contacts = train.contacts
-    elements = list(train.meshes) + list(contacts)
+    journals = train.journals
+    elements = list(train.meshes) + list(contacts) + [_JournalContact(j) for j in journals]
     nm = len(elements)
+    nj = len(journals)
     kvar_dof = np.array([index[rotation_joint(train, m.gear_a)]
                          if m.stiffness_variation is not None else -1 for m in train.meshes]
-                        + [-1] * len(contacts), int)
+                        + [-1] * (len(contacts) + nj), int)
+    if nj:                                # the dry contacts' rows: no Jacobian (e is not linear)
+        G_drive = np.vstack([G_drive, np.zeros((nj, nv))])
+        G_back = np.vstack([G_back, np.zeros((nj, nv))])
+        cam_dof = np.concatenate([cam_dof, np.full(nj, -1, int)])
+    plain = [0.0] * len(contacts) + [0.0] * nj      # entries of contacts and journals
+    nothing = [None] * (len(contacts) + nj)
 
     drive_dof = np.array([index[d.joint] for d in train.drives], int)
     drive_speed = np.array([d.speed for d in train.drives], float)
@@ -165,8 +211,9 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
 
     half = np.array([e.half_backlash for e in elements], float)
     two_sided = np.array([m.flanks == "both" for m in train.meshes]
-                         + [c.two_sided for c in contacts], bool)
-    drive_flank = np.array([m.flanks != "back" for m in train.meshes] + [True] * len(contacts))
+                         + [c.two_sided for c in contacts] + [False] * nj, bool)
+    drive_flank = np.array([m.flanks != "back" for m in train.meshes]
+                           + [True] * (len(contacts) + nj))
     switching = (half > 0) | ~two_sided
     law = np.array([LAW_CODES[e.law] if sw else 0 for e, sw in zip(elements, switching)], np.int8)
     loads = train.loads
@@ -186,29 +233,39 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
         mass_inverse=frozen(Minv), constant_mass=geo.constant_mass, gravity_force=frozen(gravity),
         mesh_names=tuple(e.name for e in elements), nmesh=nm,
         mesh_jacobian=frozen(G_drive), mesh_jacobian_back=frozen(G_back),
-        mesh_constant=frozen([0.0] * len(train.meshes) + [c.offset for c in contacts]),
+        mesh_constant=frozen([0.0] * len(train.meshes) + [c.offset for c in contacts]
+                             + [0.0] * nj),
         mesh_stiffness=frozen([e.stiffness for e in elements]),
         mesh_damping=frozen([e.damping for e in elements]),
-        mesh_damping_in_backlash=frozen([m.damping_in_backlash for m in train.meshes]
-                                        + [0.0] * len(contacts)),
+        mesh_damping_in_backlash=frozen([m.damping_in_backlash for m in train.meshes] + plain),
         mesh_half_backlash=frozen(half),
         mesh_law=frozen(law), mesh_switching=frozen(switching), mesh_two_sided=frozen(two_sided),
         mesh_drive_flank=frozen(drive_flank),
         mesh_cam_dof=frozen(cam_dof),
         mesh_cam_scale=frozen([0.0] * len(train.meshes) + [c.cam.scale if c.cam else 0.0
-                                                          for c in contacts]),
+                                                          for c in contacts] + [0.0] * nj),
         mesh_cam_phase=frozen([0.0] * len(train.meshes) + [np.radians(c.cam.phase_deg)
-                                                          if c.cam else 0.0 for c in contacts]),
+                                                          if c.cam else 0.0 for c in contacts]
+                              + [0.0] * nj),
         mesh_cam_knots=tuple([None] * len(train.meshes) + [c.cam.table.knots if c.cam else None
-                                                           for c in contacts]),
+                                                           for c in contacts] + [None] * nj),
         mesh_cam_coefficients=tuple([None] * len(train.meshes) + [
-            c.cam.table.coefficients if c.cam else None for c in contacts]),
+            c.cam.table.coefficients if c.cam else None for c in contacts] + [None] * nj),
         mesh_kvar_dof=frozen(kvar_dof),
         mesh_kvar_knots=tuple([m.stiffness_variation.knots if m.stiffness_variation is not None
-                               else None for m in train.meshes] + [None] * len(contacts)),
+                               else None for m in train.meshes] + nothing),
         mesh_kvar_coefficients=tuple([m.stiffness_variation.coefficients
                                       if m.stiffness_variation is not None else None
-                                      for m in train.meshes] + [None] * len(contacts)),
+                                      for m in train.meshes] + nothing),
+        journal_element=frozen(np.arange(nm - nj, nm, dtype=int)),
+        journal_x_dof=frozen(np.array([index[j.joint_x] for j in journals], int)),
+        journal_y_dof=frozen(np.array([index[j.joint_y] for j in journals], int)),
+        journal_rotation_dof=frozen(np.array([index[j.rotation] for j in journals], int)),
+        journal_clearance=frozen([j.clearance for j in journals]),
+        journal_viscosity=frozen([j.viscosity if j.has_film else 0.0 for j in journals]),
+        journal_length=frozen([j.length for j in journals]),
+        journal_diameter=frozen([j.diameter for j in journals]),
+        journal_eccentricity_limit=frozen([j.eccentricity_limit for j in journals]),
         spring_dof=frozen(np.array([index[j] for j, *_ in springs], int)),
         spring_stiffness=frozen([k for _, k, _, _ in springs]),
         spring_damping=frozen([c for _, _, c, _ in springs]),

@@ -19,8 +19,8 @@ import math
 import numpy as np
 import pytest
 
-from engine_model.physics.journal import (contact_force, film_coefficients, film_force,
-                                          sommerfeld, static_eccentricity)
+from engine_model.physics.journal import (film_coefficients, film_force, sommerfeld,
+                                          static_eccentricity)
 
 FILM = dict(viscosity=0.01, length=0.02, diameter=0.05, clearance=50e-6)
 
@@ -82,14 +82,9 @@ def test_linearised_coefficients_equal_finite_differences(eps, omega):
     np.testing.assert_allclose(C, C_fd, rtol=0, atol=1e-6 * np.abs(C).max())
 
 
-def test_a_squeezing_film_resists_and_the_contact_only_pushes():
+def test_a_squeezing_film_resists():
     c = FILM["clearance"]
     fx, fy = film_force(0.5 * c, 0.0, 0.01, 0.0, 0.0, **FILM)   # moving out, no rotation
     assert fx < 0 and fy == pytest.approx(0.0, abs=1e-12 * abs(fx))
-    assert contact_force(0.9 * c, 0.0, 1.0, 0.0, clearance=c, stiffness=1e9,
-                         damping=1e3) == (0.0, 0.0)
-    fx, _ = contact_force(1.001 * c, 0.0, 0.0, 0.0, clearance=c, stiffness=1e9, damping=1e3)
-    assert fx == pytest.approx(-1e9 * 0.001 * c)
-    # leaving the wall fast: the damper would pull, the contact does not
-    assert contact_force(1.001 * c, 0.0, -1.0, 0.0, clearance=c, stiffness=1e9,
-                         damping=1e3) == (0.0, 0.0)
+    fx, fy = film_force(0.5 * c, 0.0, -0.01, 0.0, 0.0, **FILM)  # moving in: the film is
+    assert fx > 0 and fy == pytest.approx(0.0, abs=1e-12 * abs(fx))   # torn, less force

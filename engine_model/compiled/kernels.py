@@ -41,6 +41,7 @@ from ..physics.contact import (backlash_damping_force_jit, cam_lift_jit,
                                contact_dissipated_power_jit,
                                contact_force_jit, guards_jit, stiffness_variation_force_jit)
 from ..physics.contact import contact_state_jit as contact_state
+from ..physics.journal import film_force_jit, journal_deflection_jit
 from ..physics.loads import drive_motion_jit, harmonic_value_jit
 from ..physics.tables import hermite_extremes_jit as hermite_extremes
 from ..physics.tables import periodic_spline_jit
@@ -82,24 +83,30 @@ FLOAT_FIELDS = ("q0", "omega", "gravity", "minv_val", "mfp_val", "mp_val", "g_va
                 "offset", "offset_back", "drift", "drift_back", "stiffness", "damping", "half",
                 "margin", "cam_scale", "cam_phase", "spring_k", "spring_c", "spring_p",
                 "load_torque", "load_scale", "load_phase", "harm", "drive_speed",
-                "drive_scale", "tab_knots", "tab_coef", "damping_apart")
+                "drive_scale", "tab_knots", "tab_coef", "damping_apart", "journal")
 INT_FIELDS = ("free_dof", "minv_ptr", "minv_idx", "mfp_ptr", "mfp_idx", "mp_ptr", "mp_idx",
               "g_ptr", "g_idx", "gb_ptr", "gb_idx", "law", "switching", "two_sided", "cam_dof",
               "cam_tab", "kvar_dof", "kvar_tab", "spring_dof", "load_dof", "load_angle_dof",
               "load_kind", "load_tab", "harm_ptr", "drive_dof", "drive_tab", "tab_nint",
-              "tab_kstart", "tab_cstart", "drive_flank")
+              "tab_kstart", "tab_cstart", "drive_flank", "journal_of", "journal_dof")
 (Q0, OMEGA, GRAVITY, MINV_VAL, MFP_VAL, MP_VAL, G_VAL, GB_VAL, OFFSET, OFFSET_BACK, DRIFT,
  DRIFT_BACK, STIFFNESS, DAMPING, HALF) = range(8, 23)
 (MARGIN, CAM_SCALE, CAM_PHASE, SPRING_K, SPRING_C, SPRING_P, LOAD_TORQUE, LOAD_SCALE,
- LOAD_PHASE, HARM, DRIVE_SPEED, DRIVE_SCALE, TAB_KNOTS, TAB_COEF, DAMPING_APART) = range(23, 38)
+ LOAD_PHASE, HARM, DRIVE_SPEED, DRIVE_SCALE, TAB_KNOTS, TAB_COEF, DAMPING_APART,
+ JOURNAL) = range(23, 39)
 (FREE_DOF, MINV_PTR, MINV_IDX, MFP_PTR, MFP_IDX, MP_PTR, MP_IDX, G_PTR, G_IDX, GB_PTR, GB_IDX,
- LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(38, 53)
+ LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(39, 54)
 (CAM_TAB, KVAR_DOF, KVAR_TAB, SPRING_DOF, LOAD_DOF, LOAD_ANGLE_DOF, LOAD_KIND, LOAD_TAB,
- HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK) = range(53, 68)
-N_HEADER = 68
+ HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK) = range(54, 69)
+JOURNAL_OF, JOURNAL_DOF = 69, 70
+N_HEADER = 71
+NJOURNAL = 7                 # the count I[7]: journals; per journal JOURNAL_FLOATS numbers
+JOURNAL_FLOATS = 5           # at F[journal + 5 i]: clearance, viscosity (0: no film), length,
+                             # diameter, eccentricity limit; I[journal_dof + 3 i]: x, y,
+                             # rotation; I[journal_of + j]: element j's journal, or -1
 
-assert (DAMPING_APART == HEADER + len(FLOAT_FIELDS) - 1
-        and DRIVE_FLANK == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
+assert (JOURNAL == HEADER + len(FLOAT_FIELDS) - 1
+        and JOURNAL_DOF == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
 
 # rows of the work array: q, v, generalized force Q, F G, accelerations, then per element
 # force, spring force, deflection, rate, cam slope, stiffness-factor slope; drive
@@ -208,6 +215,14 @@ def element_motion(F, I, j, back, t, x, w):
         lift, slope, extra = cam_lift_jit(F[I[CAM_SCALE] + j], value, s, w[W_V, cam])
         d += lift
         rate += extra
+    journal = I[I[JOURNAL_OF] + j]
+    if journal >= 0:                           # a journal's dry contact: d = e
+        jx = I[I[JOURNAL_DOF] + 3 * journal]
+        jy = I[I[JOURNAL_DOF] + 3 * journal + 1]
+        e, e_rate, _, _ = journal_deflection_jit(w[W_Q, jx], w[W_Q, jy], w[W_V, jx],
+                                                 w[W_V, jy])
+        d += e
+        rate += e_rate
     return d, rate, slope
 
 
@@ -221,6 +236,32 @@ def kinematics(F, I, t, x, w, out):
             d, r, _ = element_motion(F, I, j, flank == 1, t, x, w)
             out[flank, j] = d
             out[2 + flank, j] = r
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def journal_forces(F, I, w):
+    """The journals' dry contact (element force W_F along -e_r) and oil film on their x, y
+    joints into W_GQ (rhs.py `RightHandSide.forces`); returns the film's power -F . v."""
+    p_film = 0.0
+    oj, odof = I[JOURNAL], I[JOURNAL_DOF]
+    for j in range(I[NMESH]):
+        journal = I[I[JOURNAL_OF] + j]
+        if journal < 0:
+            continue
+        jx = I[odof + 3 * journal]
+        jy = I[odof + 3 * journal + 1]
+        x, y, vx, vy = w[W_Q, jx], w[W_Q, jy], w[W_V, jx], w[W_V, jy]
+        _, _, ux, uy = journal_deflection_jit(x, y, vx, vy)
+        fx = 0.0
+        fy = 0.0
+        f = oj + JOURNAL_FLOATS * journal
+        if F[f + 1] != 0.0:
+            fx, fy = film_force_jit(x, y, vx, vy, w[W_V, I[odof + 3 * journal + 2]], F[f + 1],
+                                    F[f + 2], F[f + 3], F[f], F[f + 4])
+        w[W_GQ, jx] += fx - w[W_F, j] * ux
+        w[W_GQ, jy] += fy - w[W_F, j] * uy
+        p_film -= fx * vx + fy * vy
+    return p_film
 
 
 @njit(cache=True, error_model="numpy")
@@ -277,6 +318,7 @@ def rhs(F, I, state, t, x, out, w):
         cam = I[ocam + j]
         if cam >= 0:
             w[W_GQ, cam] -= w[W_F, j] * w[W_CS, j]
+    p_film = journal_forces(F, I, w)
     for j in range(nm):
         kvar = I[okvar + j]
         if kvar >= 0:
@@ -292,6 +334,7 @@ def rhs(F, I, state, t, x, out, w):
         p_diss += c * vb * vb
     for j in range(nm):
         p_diss += contact_dissipated_power_jit(w[W_F, j], w[W_FS, j], w[W_R, j])
+    p_diss += p_film
     p_load = 0.0
     oangle, ophase, okind, otab = I[LOAD_ANGLE_DOF], I[LOAD_PHASE], I[LOAD_KIND], I[LOAD_TAB]
     otorque, oscale, odof = I[LOAD_TORQUE], I[LOAD_SCALE], I[LOAD_DOF]
@@ -591,6 +634,14 @@ def dense_deflection(F, I, Fd, y_old, t_old, h, t, j, back):
         value, _ = spline(F, I, I[I[CAM_TAB] + j], q - F[I[CAM_PHASE] + j])
         lift, _, _ = cam_lift_jit(F[I[CAM_SCALE] + j], value, 0.0, 0.0)
         d += lift
+    journal = I[I[JOURNAL_OF] + j]
+    if journal >= 0:
+        jx = I[I[JOURNAL_DOF] + 3 * journal]
+        jy = I[I[JOURNAL_DOF] + 3 * journal + 1]
+        qx = F[I[Q0] + jx] + F[I[OMEGA] + jx] * t + dense_component(Fd, y_old, xf, jx)
+        qy = F[I[Q0] + jy] + F[I[OMEGA] + jy] * t + dense_component(Fd, y_old, xf, jy)
+        e, _, _, _ = journal_deflection_jit(qx, qy, 0.0, 0.0)
+        d += e
     return d
 
 

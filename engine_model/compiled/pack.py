@@ -123,6 +123,8 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
     if angle_dof is None:
         angle_dof = sys.load_dof
     tab_nint, tab_kstart, tab_cstart, tab_knots, tab_coef = tables.arrays()
+    journal_of = np.full(nm, -1, np.int64)
+    journal_of[sys.journal_element] = np.arange(len(sys.journal_element))
     fields = dict(
         q0=_f(sys.q0), omega=_f(sys.omega_nominal), gravity=_f(sys.gravity_force),
         free_dof=free, minv_ptr=minv_ptr, minv_idx=minv_idx, minv_val=minv_val,
@@ -147,9 +149,15 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
         drive_tab=_i(drive_tab),
         tab_nint=tab_nint, tab_kstart=tab_kstart, tab_cstart=tab_cstart, tab_knots=tab_knots,
         tab_coef=np.ascontiguousarray(tab_coef.T).reshape(-1),
-        damping_apart=_f(sys.mesh_damping_in_backlash), drive_flank=_b(sys.mesh_drive_flank))
+        damping_apart=_f(sys.mesh_damping_in_backlash), drive_flank=_b(sys.mesh_drive_flank),
+        journal=_f(np.column_stack([sys.journal_clearance, sys.journal_viscosity,
+                                    sys.journal_length, sys.journal_diameter,
+                                    sys.journal_eccentricity_limit])),
+        journal_dof=_i(np.column_stack([sys.journal_x_dof, sys.journal_y_dof,
+                                        sys.journal_rotation_dof])),
+        journal_of=_i(journal_of))
     counts = [nv, nm, len(free), len(drive_dof), len(sys.spring_dof), nload,
-              int(np.sum(tab_nint))]
+              int(np.sum(tab_nint)), len(sys.journal_element)]
     return flatten(fields, counts)
 
 

@@ -1,33 +1,50 @@
 """Journal bearings with clearance: the short-bearing (Ocvirk) oil film and the dry contact.
 
-A journal (the gear's centre on its two bearing coordinates x, y) runs in a bushing of radial
-clearance c. With the journal displaced by (x, y) from the bushing's centre:
-    e = |(x, y)|, eps = e / c, phi = atan2(y, x)           eccentricity, its ratio and angle
-    eps' = (x x' + y y') / (e c), phi' = (x y' - y x') / e^2
-    Omega = omega_journal + omega_bushing - 2 phi'          the film's effective speed
-Short-bearing theory (L/D < ~0.5), pi-film (the half of the film in which the pressure is
-positive), force on the journal along the line of centres (r) and across it (t, in the sense
-of positive Omega):
-    F_r = -K [eps^2 |Omega| / (1 - eps^2)^2 + pi eps' (1 + 2 eps^2) / (2 (1 - eps^2)^(5/2))]
-    F_t = sgn(Omega) K [pi eps |Omega| / (4 (1 - eps^2)^(3/2)) + 2 eps eps' / (1 - eps^2)^2]
-    K = mu R L^3 / c^2                                       (N s/m, with R = D/2)
-from integrating the short-bearing pressure p = 3 mu (L^2/4 - z^2) [eps Omega sin(theta) -
-2 eps' cos(theta)] / (c^2 (1 + eps cos(theta))^3) over 0 < theta < pi (Childs, Turbomachinery
-Rotordynamics, Wiley 1993, ch. 4; San Andres, Modern Lubrication Theory, notes 5). Statically
-(eps' = phi' = 0) the load capacity is
-    W = mu Omega R L^3 / (4 c^2) eps / (1 - eps^2)^2 sqrt(16 eps^2 + pi^2 (1 - eps^2)),
-    tan(attitude) = pi sqrt(1 - eps^2) / (4 eps).
-The pi-film with its fixed half 0 < theta < pi is the rotation-dominated film (|Omega| eps
-much larger than 2 |eps'|), which is what a timing idler's bushing runs in; a film that does
-not turn (Omega = 0) gets no tangential force, as its squeeze film is symmetric about the line
-of centres.
-Power: the film dissipates P = -(F . v_rel) - (torque on the journal) x (omega): here only the
-translational part F . (x', y') enters the train's balance, with the film's drag torque left
-out (it is a loss of the drive, not of the train's vibration; documented in docs).
-Leaves out: film rupture other than the pi-film, thermal effects, misalignment.
+A journal (the gear's centre on its two bearing coordinates x, y) runs in a fixed bushing of
+radial clearance c. With the journal displaced by (x, y) from the bushing's centre:
+    e = |(x, y)|, eps = e / c, e_r = (x, y) / e, e_t = e_r turned +90 deg
+    v_r = v . e_r, v_t = v . e_t, eps' = v_r / c, phi' = v_t / e
+    Omega = omega_journal - 2 phi'                          the film's effective speed
+The film h(a) = c (1 - eps cos a), a measured from e_r (a = 0: the thinnest film). Short-
+bearing Reynolds equation in the frame turning with the line of centres, integrated over the
+length (L^3/6 of the parabola (L^2/4 - z^2)):
+    P(a) = mu L^3 / (2 c^2) g(a) / (1 - eps cos a)^3,  g(a) = B cos a - A sin a,
+    A = eps Omega = (e omega - 2 v_t) / c,  B = 2 eps' = 2 v_r / c
+(wedge: pressure where the gap converges along the surface speed; squeeze: where it closes).
+The film carries no tension (the pi-film, Gumbel's condition): pressure only where g > 0,
+    g = |(A, B)| cos(a - a0),  a0 = atan2(-A, B),  positive on a0 - pi/2 < a < a0 + pi/2,
+a half that turns with the squeeze and wedge velocity (Booker's moving boundary: J. Lubr.
+Technol. 1965; Childs, Turbomachinery Rotordynamics, Wiley 1993, ch. 4; the same start angle
+as gerritnowald/transient_rotordynamic's short_bearing_forces), so the force is continuous
+in (eps, eps', phi', omega), also where Omega - 2 phi' changes sign. Force on the journal,
+F = -R int P(a) (cos a e_r + sin a e_t) da over that half:
+    F_r = -(K/2) (B I_cc - A I_sc),  F_t = -(K/2) (B I_sc - A I_ss),  K = mu R L^3 / c^2
+with I_ij = int (cos|sin)(cos|sin) / (1 - eps cos a)^3 da. The substitution of Kepler's
+orbit (a the eccentric anomaly, n the true anomaly: 1 - eps cos a = (1 - eps^2)/(1 + eps
+cos n), da = sqrt(1 - eps^2) dn / (1 + eps cos n)) turns them into trigonometric polynomials:
+    I_ss = s^-3/2 [n/2 - sin 2n / 4],  I_sc = s^-2 [sin^2 n / 2 - eps cos n],
+    I_cc = s^-5/2 [(eps^2 + 1/2) n + 2 eps sin n + sin 2n / 4],  s = 1 - eps^2,
+between n(a0 - pi/2) and n(a0 + pi/2), n(a) = a + 2 atan(beta sin a / (1 - beta cos a)),
+beta = eps / (1 + sqrt(s)) (continuous in a, no branch). Statically (v = 0, omega > 0: the
+half -pi < a < 0) they give the classical
+    F_r = -K omega eps^2 / s^2,  F_t = K omega pi eps / (4 s^3/2),
+    W = mu omega R L^3 / (4 c^2) eps / s^2 sqrt(16 eps^2 + pi^2 s),
+    tan(attitude) = pi sqrt(s) / (4 eps).
+At the static equilibrium the boundary's motion does not change the linearised coefficients
+(the pressure is zero on the boundary), so film_coefficients differentiates the fixed half.
 
-Beyond the clearance (e > c) the journal touches the bushing: a radial spring-damper
-F = -(k (e - c) + c_d e') e_r, the same dry contact with or without oil.
+Near eps = 1 the film force grows as s^-5/2 (its damping) and makes the equations stiff; the
+film is evaluated at min(eps, eps_limit) (``eccentricity_limit``, default 0.95: a minimum
+film of 0.05 c, 2.5 um at c = 50 um, about three times the composite roughness of a ground
+journal in a bronze bushing, where asperities start to carry load): beyond it the film force
+stays that of the limit along the current line of centres, and at e = c the dry contact (a
+one-sided contact element, engine_model/physics/contact.py, deflection e) takes over.
+Power: the film's translational force on (x', y') enters the train's balance as dissipated
+power -F . v; the film's drag torque on the journal (Petroff's, about mu 2 pi R^3 L omega / c)
+and the energy the wedge draws from the spin are left out (a loss of the drive, not of the
+train's vibration): in a steady orbit the film's net -F . v is what it takes out of the
+vibration. Leaves out: film rupture other than the moving pi-film, thermal effects,
+misalignment, the finite length (L/D > ~0.5 overestimates its force less than ~20 %).
 """
 from __future__ import annotations
 
@@ -37,95 +54,95 @@ import numpy as np
 
 from .jit import compiled
 
-EPS_MAX = 1.0 - 1e-9        # the film force is singular at eps = 1; contact takes over at e = c
+ECCENTRICITY_LIMIT = 0.95     # default of eps_limit (module docstring)
+
+
+def journal_deflection(x: float, y: float, vx: float, vy: float) -> tuple[float, float, float,
+                                                                          float]:
+    """(e, e', u_x, u_y): the journal's eccentricity (m), its rate (m/s) and the unit vector
+    e_r along which the dry contact pushes (-e_r; (1, 0) at the centre)."""
+    e = math.hypot(x, y)
+    if e == 0.0:
+        return 0.0, vx, 1.0, 0.0
+    ux, uy = x / e, y / e
+    return e, ux * vx + uy * vy, ux, uy
+
+
+@compiled(inline=True)
+def journal_deflection_jit(x, y, vx, vy):
+    """journal_deflection, compiled."""
+    e = math.hypot(x, y)
+    if e == 0.0:
+        return 0.0, vx, 1.0, 0.0
+    ux, uy = x / e, y / e
+    return e, ux * vx + uy * vy, ux, uy
 
 
 def film_force(x: float, y: float, vx: float, vy: float, omega: float, *, viscosity: float,
-               length: float, diameter: float, clearance: float) -> tuple[float, float]:
-    """(F_x, F_y) of the short-bearing film on the journal (N); ``omega`` = journal +
-    bushing angular speed (rad/s)."""
-    e = math.hypot(x, y)
-    if e == 0.0:
-        return 0.0, 0.0
+               length: float, diameter: float, clearance: float,
+               eccentricity_limit: float = ECCENTRICITY_LIMIT) -> tuple[float, float]:
+    """(F_x, F_y) of the short-bearing pi-film on the journal (N); ``omega`` the journal's
+    angular speed (rad/s, the bushing fixed). Module docstring."""
     c = clearance
-    K = viscosity * 0.5 * diameter * length ** 3 / c ** 2
-    eps = min(e / c, EPS_MAX)
-    eps_dot = (x * vx + y * vy) / (e * c)
-    phi_dot = (x * vy - y * vx) / (e * e)
-    big = omega - 2.0 * phi_dot
-    s = 1.0 - eps * eps
-    fr = -K * (eps * eps * abs(big) / s ** 2
-               + math.pi * eps_dot * (1 + 2 * eps * eps) / (2 * s ** 2.5))
-    sense = float(np.sign(big))             # 0 for a film that does not turn
-    ft = sense * K * (math.pi * eps * abs(big) / (4 * s ** 1.5) + 2 * eps * eps_dot / s ** 2)
-    cr, sr = x / e, y / e
-    return fr * cr - ft * sr, fr * sr + ft * cr
-
-
-def contact_force(x: float, y: float, vx: float, vy: float, *, clearance: float,
-                  stiffness: float, damping: float) -> tuple[float, float]:
-    """(F_x, F_y) of the dry contact beyond the clearance (N); zero inside it. The damper
-    never pulls: the radial force is min(0, -(k (e - c) + c_d e'))."""
-    e = math.hypot(x, y)
-    if e <= clearance:
+    e, v_r, ux, uy = journal_deflection(x, y, vx, vy)
+    v_t = ux * vy - uy * vx
+    eps = e / c
+    if eps > eccentricity_limit:
+        eps = eccentricity_limit
+        wedge = eps * (omega - 2.0 * v_t / e)
+    else:
+        wedge = (e * omega - 2.0 * v_t) / c
+    squeeze = 2.0 * v_r / c
+    if wedge == 0.0 and squeeze == 0.0:
         return 0.0, 0.0
-    rate = (x * vx + y * vy) / e
-    f = min(0.0, -(stiffness * (e - clearance) + damping * rate))
-    return f * x / e, f * y / e
+    s = 1.0 - eps * eps
+    beta = eps / (1.0 + math.sqrt(s))
+    start = math.atan2(-wedge, squeeze) - 0.5 * math.pi
+    n1 = start + 2.0 * math.atan(beta * math.sin(start) / (1.0 - beta * math.cos(start)))
+    end = start + math.pi
+    n2 = end + 2.0 * math.atan(beta * math.sin(end) / (1.0 - beta * math.cos(end)))
+    i_ss = (0.5 * (n2 - n1) - 0.25 * (math.sin(2 * n2) - math.sin(2 * n1))) / s ** 1.5
+    i_sc = (0.5 * (math.sin(n2) ** 2 - math.sin(n1) ** 2)
+            - eps * (math.cos(n2) - math.cos(n1))) / s ** 2
+    i_cc = ((eps * eps + 0.5) * (n2 - n1) + 2 * eps * (math.sin(n2) - math.sin(n1))
+            + 0.25 * (math.sin(2 * n2) - math.sin(2 * n1))) / s ** 2.5
+    half_k = 0.5 * viscosity * 0.5 * diameter * length ** 3 / (c * c)
+    fr = -half_k * (squeeze * i_cc - wedge * i_sc)
+    ft = -half_k * (squeeze * i_sc - wedge * i_ss)
+    return fr * ux - ft * uy, fr * uy + ft * ux
 
 
 @compiled(inline=True)
-def film_force_jit(x, y, vx, vy, omega, viscosity, length, diameter, clearance):
+def film_force_jit(x, y, vx, vy, omega, viscosity, length, diameter, clearance,
+                   eccentricity_limit):
     """film_force, compiled (the same operations in the same order)."""
-    e = math.hypot(x, y)
-    if e == 0.0:
-        return 0.0, 0.0
     c = clearance
-    K = viscosity * 0.5 * diameter * length ** 3 / c ** 2
-    eps = min(e / c, EPS_MAX)
-    eps_dot = (x * vx + y * vy) / (e * c)
-    phi_dot = (x * vy - y * vx) / (e * e)
-    big = omega - 2.0 * phi_dot
-    s = 1.0 - eps * eps
-    fr = -K * (eps * eps * abs(big) / s ** 2
-               + math.pi * eps_dot * (1 + 2 * eps * eps) / (2 * s ** 2.5))
-    sense = 1.0 if big > 0.0 else (-1.0 if big < 0.0 else 0.0)
-    ft = sense * K * (math.pi * eps * abs(big) / (4 * s ** 1.5) + 2 * eps * eps_dot / s ** 2)
-    cr, sr = x / e, y / e
-    return fr * cr - ft * sr, fr * sr + ft * cr
-
-
-@compiled(inline=True)
-def contact_force_jit(x, y, vx, vy, clearance, stiffness, damping):
-    """contact_force, compiled."""
-    e = math.hypot(x, y)
-    if e <= clearance:
+    e, v_r, ux, uy = journal_deflection_jit(x, y, vx, vy)
+    v_t = ux * vy - uy * vx
+    eps = e / c
+    if eps > eccentricity_limit:
+        eps = eccentricity_limit
+        wedge = eps * (omega - 2.0 * v_t / e)
+    else:
+        wedge = (e * omega - 2.0 * v_t) / c
+    squeeze = 2.0 * v_r / c
+    if wedge == 0.0 and squeeze == 0.0:
         return 0.0, 0.0
-    rate = (x * vx + y * vy) / e
-    f = min(0.0, -(stiffness * (e - clearance) + damping * rate))
-    return f * x / e, f * y / e
-
-
-def contact_guard(x, y, clearance, touching: bool, hysteresis: float) -> float:
-    """The event function of the dry contact, rising through zero at a change: apart,
-    e - (c + h) (the journal reaches the bushing); touching, (c - h) - e (it leaves).  [m]"""
-    e = math.hypot(x, y)
-    return (clearance - hysteresis) - e if touching else e - (clearance + hysteresis)
-
-
-@compiled(inline=True)
-def contact_guard_jit(x, y, clearance, touching, hysteresis):
-    """contact_guard, compiled."""
-    e = math.hypot(x, y)
-    if touching:
-        return (clearance - hysteresis) - e
-    return e - (clearance + hysteresis)
-
-
-def contact_potential_energy(x, y, *, clearance: float, stiffness: float) -> float:
-    """U = k (e - c)^2 / 2 beyond the clearance, 0 inside.  [J]"""
-    e = math.hypot(x, y)
-    return 0.5 * stiffness * (e - clearance) ** 2 if e > clearance else 0.0
+    s = 1.0 - eps * eps
+    beta = eps / (1.0 + math.sqrt(s))
+    start = math.atan2(-wedge, squeeze) - 0.5 * math.pi
+    n1 = start + 2.0 * math.atan(beta * math.sin(start) / (1.0 - beta * math.cos(start)))
+    end = start + math.pi
+    n2 = end + 2.0 * math.atan(beta * math.sin(end) / (1.0 - beta * math.cos(end)))
+    i_ss = (0.5 * (n2 - n1) - 0.25 * (math.sin(2 * n2) - math.sin(2 * n1))) / s ** 1.5
+    i_sc = (0.5 * (math.sin(n2) ** 2 - math.sin(n1) ** 2)
+            - eps * (math.cos(n2) - math.cos(n1))) / s ** 2
+    i_cc = ((eps * eps + 0.5) * (n2 - n1) + 2 * eps * (math.sin(n2) - math.sin(n1))
+            + 0.25 * (math.sin(2 * n2) - math.sin(2 * n1))) / s ** 2.5
+    half_k = 0.5 * viscosity * 0.5 * diameter * length ** 3 / (c * c)
+    fr = -half_k * (squeeze * i_cc - wedge * i_sc)
+    ft = -half_k * (squeeze * i_sc - wedge * i_ss)
+    return fr * ux - ft * uy, fr * uy + ft * ux
 
 
 def static_eccentricity(load: float, omega: float, *, viscosity: float, length: float,
