@@ -1,8 +1,6 @@
 """The <em:journal> element: a gear's two bearing joints coupled into a journal bearing
 with clearance (engine_model/journal_bearing.py): what the reader accepts, prints and refuses.
-Its dynamics (the film and contact laws of engine_model/physics/journal.py in the
-right-hand side) are not validated yet, and build_system refuses a model with a journal
-(docs/countermeasures.md, "Journal bearing with clearance")."""
+Its dynamics: tests/test_journal_dynamics.py."""
 from __future__ import annotations
 
 import pytest
@@ -67,6 +65,14 @@ def model(tmp_path, *args, **kwargs):
      "journal on 'g_x g_y': viscosity must be > 0 Pa s, got 0"),
     ('<em:journal joints="g_x g_y" clearance="5e-5" contact_stiffness="1e9" viscosity="0.01"/>',
      "journal on 'g_x g_y': viscosity needs law=\"short_bearing\""),
+    ('<em:journal joints="g_x g_y" clearance="5e-5" contact_stiffness="1e9" '
+     'law="short_bearing" viscosity="0.01" length="0.02" diameter="0.05" '
+     'eccentricity_limit="1"/>',
+     "journal on 'g_x g_y': eccentricity_limit must be > 0 and < 1 (the film is singular "
+     "at e = c), got 1"),
+    ('<em:journal joints="g_x g_y" clearance="5e-5" contact_stiffness="1e9" '
+     'eccentricity_limit="0.9"/>',
+     "journal on 'g_x g_y': eccentricity_limit needs law=\"short_bearing\""),
     ('<em:journal joints="g_x g_y" clearance="5e-5" contact_stifness="1e9"/>',
      "journal on 'g_x g_y': unknown attribute 'contact_stifness'; did you mean "
      "'contact_stiffness'?"),
@@ -81,17 +87,8 @@ def test_bad_journal_attributes(tmp_path, journal, message):
     assert str(info.value) == f"{path}:{line}: {message}"
 
 
-def test_a_run_with_a_journal_is_refused_in_one_line(tmp_path):
-    from engine_model.system import build_system
-    m = model(tmp_path, 10.0)
-    with pytest.raises(ModelError) as info:
-        build_system(m)
-    assert str(info.value) == (f"{m.path}:{m.journals[0].line}: journal on 'g_x g_y': its "
-                               f"dynamics are not validated yet; remove the <em:journal> to "
-                               f"run the model")
-
-
 def test_check_prints_the_journal(tmp_path):
     text = model(tmp_path, 10.0).describe()
     assert ("journal g_x g_y: clearance 50 um, contact k = 1e+09 N/m, c = 200 N s/m, "
-            "short-bearing film mu = 0.01 Pa s, L = 0.02 m, D = 0.05 m, speed of g_rot") in text
+            "short-bearing film mu = 0.01 Pa s, L = 0.02 m, D = 0.05 m, held beyond eps 0.95, "
+            "speed of g_rot") in text

@@ -216,15 +216,18 @@ def test_kernels_cache_follows_the_physics(tmp_path):
     assert not any(p.exists() for p in entries)
 
 
-def test_journal_film_contact_and_guard(rng):
-    """physics.journal: the short-bearing film, the dry contact and its guard against their
-    twins, inside and beyond the clearance, turning both ways and not at all. The same
-    operations in the same order, except e = hypot(x, y): CPython's own math.hypot in the
-    reference, the C library's in the twin, each within 1 ulp (the results may differ by 2
-    ulp). The film's relative sensitivity to e is at most 1 + 2 eps^2 / (1 - eps^2) + 5 eps^2
-    / (1 - eps^2) (the powers of eps and of 1 - eps^2), so the margin is 4 EPS times that of
-    the sample's force scale; the contact's and the guard's sensitivity is k e / |F| and e /
-    the guard's scale c."""
+def test_journal_film_and_deflection(rng):
+    """physics.journal: the short-bearing pi-film and the journal's deflection e, e' against
+    their twins, inside the clearance, beyond the film's eccentricity limit, beyond the
+    clearance, centred, turning both ways and not at all. The same operations in the same
+    order, except e = hypot(x, y) (CPython's own math.hypot in the reference, the C
+    library's in the twin, each within 1 ulp) and the libm functions numba may call through
+    LLVM (sin, cos, atan, atan2, sqrt: within 1 ulp each). The force is K/2 times sums of
+    B, A times the integrals I_ij, each a difference of O(1) trigonometric terms times
+    s^-5/2 at most: a 2-ulp change of e moves eps, s = 1 - eps^2 (relative 2 eps^2 / s per
+    ulp of eps, raised to the 5/2) and the angles by O(1) ulp each, so the error is at most
+    a few tens of EPS of scale = K/2 (|A| + |B|) (pi + 4) s^-5/2 (1 + 5 eps^2 / s); the
+    margin is 64 EPS of it."""
     from engine_model.physics import journal
     c = 50e-6
     n = 300
@@ -238,16 +241,19 @@ def test_journal_film_contact_and_guard(rng):
     omega[::5] = 0.0
     film = dict(viscosity=0.01, length=0.02, diameter=0.05, clearance=c)
     for i in range(n):
-        ratio = min(e[i] / c, journal.EPS_MAX)
-        gain = 1 + 7 * ratio ** 2 / (1 - ratio ** 2)
-        ref = np.array(journal.film_force(x[i], y[i], vx[i], vy[i], omega[i], **film))
-        got = journal.film_force_jit(x[i], y[i], vx[i], vy[i], omega[i], 0.01, 0.02, 0.05, c)
-        np.testing.assert_allclose(got, ref, rtol=0, atol=4 * EPS * gain * np.abs(ref).max())
-        ref = np.array(journal.contact_force(x[i], y[i], vx[i], vy[i], clearance=c,
-                                             stiffness=1e8, damping=500.0))
-        got = journal.contact_force_jit(x[i], y[i], vx[i], vy[i], c, 1e8, 500.0)
-        np.testing.assert_allclose(got, ref, rtol=0, atol=4 * EPS * (
-            np.abs(ref).max() + 1e8 * e[i] + 500.0 * np.hypot(vx[i], vy[i])))
-        for touching in (False, True):
-            assert (journal.contact_guard_jit(x[i], y[i], c, touching, 1e-12) == pytest.approx(
-                journal.contact_guard(x[i], y[i], c, touching, 1e-12), rel=0, abs=4 * EPS * c))
+        limit = 0.95 if i % 2 else 0.999
+        ratio = min(e[i] / c, limit)
+        s = 1 - ratio ** 2
+        speed = abs(omega[i]) * ratio + 4 * np.hypot(vx[i], vy[i]) / c * (1 + 1 / max(
+            e[i] / c, 1e-300) * (e[i] > limit * c))
+        scale = (0.5 * 0.01 * 0.025 * 0.02 ** 3 / c ** 2 * speed * (np.pi + 4) / s ** 2.5
+                 * (1 + 5 * ratio ** 2 / s))
+        ref = np.array(journal.film_force(x[i], y[i], vx[i], vy[i], omega[i], **film,
+                                          eccentricity_limit=limit))
+        got = journal.film_force_jit(x[i], y[i], vx[i], vy[i], omega[i], 0.01, 0.02, 0.05, c,
+                                     limit)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=64 * EPS * scale)
+        ref = np.array(journal.journal_deflection(x[i], y[i], vx[i], vy[i]))
+        got = np.array(journal.journal_deflection_jit(x[i], y[i], vx[i], vy[i]))
+        bound = 4 * EPS * np.array([e[i], np.hypot(vx[i], vy[i]), 1, 1])
+        assert np.all(np.abs(got - ref) <= bound), (i, got - ref, bound)
