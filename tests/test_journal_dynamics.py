@@ -1,0 +1,199 @@
+"""Journal bearings with clearance and oil film in a run (issue 17): the moving pi-film, the
+dry contact as a located event, the energy balance, both paths, and the reference engine on
+oil-film idler bushings.
+
+The journal model: a 0.5 kg gear on x, y bearing joints in a bushing of c = 50 um radial
+clearance, turned at OMEGA = 300 rad/s by a drive, loaded by a force on its y joint (a
+constant, plus a harmonic one where the journal is to orbit); film mu = 0.01 Pa s, L = 20 mm,
+D = 50 mm (K = mu R L^3 / c^2 = 0.8 N s); dry contact 1e9 N/m.
+"""
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+import engine_model as em
+from engine_model.integrate import SolverSettings, integrate
+from engine_model.physics.journal import film_coefficients, film_force, static_eccentricity
+from engine_model.rhs import RightHandSide
+from engine_model.system import build_system
+
+ROOT = Path(__file__).resolve().parents[1]
+FILM = dict(viscosity=0.01, length=0.02, diameter=0.05, clearance=50e-6)
+C = FILM["clearance"]
+K_FILM = FILM["viscosity"] * 0.5 * FILM["diameter"] * FILM["length"] ** 3 / C ** 2
+OMEGA = 300.0
+MASS = 0.5
+
+
+def journal_urdf(load: float, *, amplitude: float = 0.0, frequency: float = 150.0,
+                 contact_damping: float = 0.0, x0: float = 0.0, y0: float = 0.0,
+                 film: bool = True) -> str:
+    """The journal model (module docstring): load -``load`` N on y, plus ``amplitude``
+    cos(2 pi ``frequency`` t) N on x and on y (a rotating-ish force that drives an orbit)."""
+    law = (f'law="short_bearing" viscosity="{FILM["viscosity"]}" length="{FILM["length"]}" '
+           f'diameter="{FILM["diameter"]}"' if film else "")
+    harmonic = (f'<em:harmonic frequency="{frequency}" amplitude="{amplitude}" phase="0"/>'
+                if amplitude else "")
+    side = (f'<em:load name="Wx" joint="g_x" mean="0"><em:harmonic frequency="{frequency}" '
+            f'amplitude="{amplitude}" phase="-1.5707963267948966"/></em:load>'
+            if amplitude else "")
+    limit = '<limit lower="-1" upper="1" effort="1e9" velocity="1e3"/>'
+    return f"""<?xml version="1.0"?>
+<robot name="journal" xmlns:em="urn:engine-model:gear-train:1">
+  <link name="world"/>
+  <link name="g_cx"/>
+  <link name="g_cy"/>
+  <link name="g"><inertial><origin xyz="0 0 0"/><mass value="{MASS}"/><inertia ixx="1e-4"
+    iyy="1e-4" izz="2e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="g_x" type="prismatic"><parent link="world"/><child link="g_cx"/>
+    <origin xyz="0 0 0"/><axis xyz="1 0 0"/>{limit}</joint>
+  <joint name="g_y" type="prismatic"><parent link="g_cx"/><child link="g_cy"/>
+    <origin xyz="0 0 0"/><axis xyz="0 1 0"/>{limit}</joint>
+  <joint name="g_rot" type="continuous"><parent link="g_cy"/><child link="g"/>
+    <origin xyz="0 0 0"/><axis xyz="0 0 1"/></joint>
+  <em:journal joints="g_x g_y" clearance="{C}" {law} contact_stiffness="1e9"
+              contact_damping="{contact_damping}"/>
+  <em:drive joint="g_rot" speed="{OMEGA}"/>
+  <em:load name="W" joint="g_y" mean="{-load}">{harmonic}</em:load>
+  {side}
+  <em:initial joint="g_x" position="{x0}"/>
+  <em:initial joint="g_y" position="{y0}"/>
+</robot>
+"""
+
+
+def journal_model(tmp_path, *args, **kwargs):
+    path = tmp_path / "journal.urdf"
+    path.write_text(journal_urdf(*args, **kwargs))
+    return em.load_model(path)
+
+
+def accelerations(sys_, rhs, q, v=(0.0, 0.0)):
+    """(a_x, a_y) of the journal at position q, velocity v (the gear turning at OMEGA)."""
+    x = sys_.initial_state()
+    x[:2] = np.asarray(q) - sys_.q0[:2]
+    x[sys_.nv:sys_.nv + 2] = v
+    return rhs.batch(0.0, x)[sys_.nv:sys_.nv + 2]
+
+
+# --- the film law -------------------------------------------------------------------------
+def quadrature_force(x, y, vx, vy, omega, limit=0.95):
+    """The pi-film force by quadrature of the positive part of the short-bearing pressure
+    over the whole circle (no start angle, no substitution: an independent route)."""
+    e = math.hypot(x, y)
+    er = np.array([x, y]) / e
+    et = np.array([-er[1], er[0]])
+    v = np.array([vx, vy])
+    eps = min(e / C, limit)
+    wedge, squeeze = eps * (omega - 2 * (v @ et) / e), 2 * (v @ er) / C
+
+    def pressure(a):                      # P(a) R, N/rad
+        return max(0.0, 0.5 * K_FILM * (squeeze * math.cos(a) - wedge * math.sin(a))
+                   / (1 - eps * math.cos(a)) ** 3)
+    opts = dict(points=[0.0], limit=500, epsabs=0.0, epsrel=1e-12)
+    fr = -quad(lambda a: pressure(a) * math.cos(a), -math.pi, math.pi, **opts)[0]
+    ft = -quad(lambda a: pressure(a) * math.sin(a), -math.pi, math.pi, **opts)[0]
+    return fr * er + ft * et
+
+
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
+def test_the_film_force_equals_the_quadrature_of_its_positive_pressure():
+    """The closed form (Booker's moving half, Kepler's substitution) against quadrature at
+    random states, in and beyond the eccentricity limit, turning both ways. quad's
+    relative error 1e-12 on integrands with a kink where the pressure's sign changes
+    (quad bisects onto it): margin 1e-9 of the force's scale K (|A| + |B|) s^-5/2."""
+    rng = np.random.default_rng(17)
+    for _ in range(40):
+        e = C * rng.uniform(0.02, 1.0)
+        phi = rng.uniform(-math.pi, math.pi)
+        x, y = e * math.cos(phi), e * math.sin(phi)
+        vx, vy = rng.normal(0.0, 5e-3, 2)
+        omega = rng.normal(0.0, 300.0)
+        got = np.array(film_force(x, y, vx, vy, omega, **FILM))
+        ref = quadrature_force(x, y, vx, vy, omega)
+        eps = min(e / C, 0.95)
+        scale = K_FILM * (eps * abs(omega) + 4 * math.hypot(vx, vy) / C
+                          * (1 + 1 / eps)) / (1 - eps ** 2) ** 2.5
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9 * scale)
+
+
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
+@pytest.mark.parametrize("squeeze", [0.0, 2e-3, -2e-3])
+def test_the_film_force_is_continuous_where_the_film_speed_changes_sign(squeeze):
+    """Across Omega = omega - 2 phi' = 0 (a whirl at half the speed) the old fixed-half film
+    jumped by 2 F_t of its squeeze term; the moving half is continuous. Along the path
+    v_t = e (omega - Omega) / 2, Omega from -1 to +1 rad/s through 0, the force must change
+    by no more than its Lipschitz bound: |dF/dOmega| <= K eps (|I_sc| + |I_ss|) <= K eps
+    (2 / s^2 + pi / s^1.5) / 2 per rad/s (the integrals' sizes at their largest,
+    s = 1 - eps^2), times the step."""
+    eps = 0.6
+    e = eps * C
+    s = 1 - eps ** 2
+    lipschitz = 0.5 * K_FILM * eps * (2 / s ** 2 + math.pi / s ** 1.5)
+    film_speeds = np.concatenate([np.linspace(-1.0, 1.0, 201), [-1e-12, 0.0, 1e-12]])
+    forces = np.array([film_force(e, 0.0, squeeze, e * (OMEGA - big) / 2, OMEGA, **FILM)
+                       for big in film_speeds])
+    steps = np.abs(np.diff(forces[:201], axis=0)).max(axis=1)
+    assert steps.max() <= lipschitz * 0.01 * (1 + 1e-9)
+    around_zero = forces[201:]
+    assert np.abs(around_zero - around_zero[1]).max() <= lipschitz * 1e-12 + 1e-15 * abs(
+        forces).max()
+    if squeeze:                            # a squeeze film alone: symmetric, no F_t
+        np.testing.assert_allclose(around_zero[1], quadrature_force(e, 0.0, squeeze,
+                                                                    e * OMEGA / 2, OMEGA),
+                                   rtol=0, atol=1e-9 * abs(around_zero[1]).max())
+        assert abs(around_zero[1][1]) <= 1e-12 * abs(around_zero[1][0])
+
+
+# --- the static eccentricity of a loaded journal ----------------------------------------
+@pytest.mark.parametrize("eps", [0.1, 0.3, 0.5, 0.7, 0.8, 0.9])
+def test_static_eccentricity_of_a_loaded_journal_in_the_system(tmp_path, eps):
+    """The right-hand side's static equilibrium (Newton on its accelerations, the gear
+    turning at OMEGA, the load W(eps) of the closed form) against the closed form: the
+    same eccentricity ratio and attitude angle to 1e-9 (Newton to round-off of the force,
+    bisection to 1e-15; the film's conditioning at eps 0.9, s^-5/2 ~ 63, leaves 1e-12).
+    The Sommerfeld numbers span 0.0036 (eps 0.9) .. 6.2 (eps 0.1). Then the linearised stiffness and damping of
+    the running system (central differences of its accelerations, times the mass) against
+    film_coefficients: step 1e-7 c and 1e-7 c OMEGA, truncation O(h^2) ~ 1e-13 relative,
+    round-off 1e-16 / 1e-7; margin 1e-6 of the largest coefficient."""
+    scale = FILM["viscosity"] * OMEGA * 0.025 * FILM["length"] ** 3 / (4 * C ** 2)
+    load = scale * eps / (1 - eps ** 2) ** 2 * math.sqrt(16 * eps ** 2
+                                                        + math.pi ** 2 * (1 - eps ** 2))
+    sys_ = build_system(journal_model(tmp_path, load))
+    rhs = RightHandSide(sys_, np.ones(sys_.nmesh, np.int8) * 0)
+    q = np.array([0.3 * C, -0.3 * C])
+    h = 1e-7 * C
+    for _ in range(60):
+        a = accelerations(sys_, rhs, q)
+        J = np.column_stack([(accelerations(sys_, rhs, q + h * u)
+                              - accelerations(sys_, rhs, q - h * u)) / (2 * h)
+                             for u in np.eye(2)])
+        step = np.linalg.solve(J, -a)
+        while np.hypot(*(q + step)) >= 0.99 * C:
+            step *= 0.5
+        q = q + step
+        if np.abs(step).max() < 1e-15 * C:
+            break
+    ratio, attitude = static_eccentricity(load, OMEGA, **FILM)
+    assert ratio == pytest.approx(eps, abs=1e-12)
+    assert np.hypot(*q) / C == pytest.approx(eps, abs=1e-9)
+    assert math.atan2(q[0], -q[1]) == pytest.approx(attitude, abs=1e-9)
+    # linearised coefficients in the (r, t) frame of the line of centres
+    er = q / np.hypot(*q)
+    R = np.column_stack([er, [-er[1], er[0]]])
+    hv = 1e-7 * C * OMEGA
+    K_sys = np.column_stack([-MASS * R.T @ (accelerations(sys_, rhs, q + h * u)
+                                            - accelerations(sys_, rhs, q - h * u)) / (2 * h)
+                             for u in R.T])
+    C_sys = np.column_stack([-MASS * R.T @ (accelerations(sys_, rhs, q, hv * u)
+                                            - accelerations(sys_, rhs, q, -hv * u)) / (2 * hv)
+                             for u in R.T])
+    K_ref, C_ref = film_coefficients(eps, OMEGA, **FILM)
+    np.testing.assert_allclose(K_sys, K_ref, rtol=0, atol=1e-6 * np.abs(K_ref).max())
+    np.testing.assert_allclose(C_sys, C_ref, rtol=0, atol=1e-6 * np.abs(C_ref).max())
