@@ -130,11 +130,13 @@ def _one_film_force(x, y, vx, vy, omega, viscosity, length, diameter, clearance,
 _film_force = np.vectorize(_one_film_force, otypes=[float, float])
 
 
-def journal_film_forces(sys: System, k: Kinematic) -> tuple[np.ndarray, np.ndarray]:
-    """(F_x, F_y) of each journal's oil film (..., njournal), N (0 without a film)."""
+def journal_film_forces(sys: System, q: np.ndarray, v: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """(F_x, F_y) of each journal's oil film (..., njournal), N (0 without a film), at joint
+    positions q and velocities v (..., nv); its dissipated power is -(F_x v_x + F_y v_y)."""
     jx, jy = sys.journal_x_dof, sys.journal_y_dof
-    return _film_force(k.q[..., jx], k.q[..., jy], k.v[..., jx], k.v[..., jy],
-                       k.v[..., sys.journal_rotation_dof], sys.journal_viscosity,
+    return _film_force(q[..., jx], q[..., jy], v[..., jx], v[..., jy],
+                       v[..., sys.journal_rotation_dof], sys.journal_viscosity,
                        sys.journal_length, sys.journal_diameter, sys.journal_clearance,
                        sys.journal_eccentricity_limit)
 
@@ -201,7 +203,7 @@ class RightHandSide:
         p_film = 0.0
         if sys.has_journals:              # dry contact along e_r, the film on x and y
             jx, jy = sys.journal_x_dof, sys.journal_y_dof
-            fx, fy = journal_film_forces(sys, k)
+            fx, fy = journal_film_forces(sys, k.q, k.v)
             contact = acting[..., sys.journal_element]
             for i in range(len(jx)):
                 Q[..., jx[i]] += fx[..., i] - contact[..., i] * k.journal_ux[..., i]

@@ -33,11 +33,11 @@ MASS = 0.5
 
 def journal_urdf(load: float, *, amplitude: float = 0.0, frequency: float = 150.0,
                  contact_damping: float = 0.0, x0: float = 0.0, y0: float = 0.0,
-                 film: bool = True) -> str:
+                 film: bool = True, limit: float = 0.95) -> str:
     """The journal model (module docstring): load -``load`` N on y, plus ``amplitude``
     cos(2 pi ``frequency`` t) N on x and on y (a rotating-ish force that drives an orbit)."""
     law = (f'law="short_bearing" viscosity="{FILM["viscosity"]}" length="{FILM["length"]}" '
-           f'diameter="{FILM["diameter"]}"' if film else "")
+           f'diameter="{FILM["diameter"]}" eccentricity_limit="{limit}"' if film else "")
     harmonic = (f'<em:harmonic frequency="{frequency}" amplitude="{amplitude}" phase="0"/>'
                 if amplitude else "")
     side = (f'<em:load name="Wx" joint="g_x" mean="0"><em:harmonic frequency="{frequency}" '
@@ -72,6 +72,22 @@ def journal_model(tmp_path, *args, **kwargs):
     path = tmp_path / "journal.urdf"
     path.write_text(journal_urdf(*args, **kwargs))
     return em.load_model(path)
+
+
+def load_for(eps: float) -> float:
+    """The steady load (N) that holds the journal at ``eps``: the closed form W(eps)."""
+    scale = FILM["viscosity"] * OMEGA * 0.025 * FILM["length"] ** 3 / (4 * C ** 2)
+    return scale * eps / (1 - eps ** 2) ** 2 * math.sqrt(16 * eps ** 2
+                                                        + math.pi ** 2 * (1 - eps ** 2))
+
+
+def energy_residual(run) -> float:
+    """max |W_in - W_diss - (E - E_0)| over the run, relative to the largest energy term."""
+    energy = run.kinetic_energy + run.potential_energy
+    balance = run.work_in - run.dissipated - (energy - energy[0])
+    size = max(np.abs(run.work_in).max(), np.abs(run.dissipated).max(),
+               np.abs(energy - energy[0]).max())
+    return float(np.abs(balance).max() / size)
 
 
 def accelerations(sys_, rhs, q, v=(0.0, 0.0)):
@@ -162,9 +178,7 @@ def test_static_eccentricity_of_a_loaded_journal_in_the_system(tmp_path, eps):
     the running system (central differences of its accelerations, times the mass) against
     film_coefficients: step 1e-7 c and 1e-7 c OMEGA, truncation O(h^2) ~ 1e-13 relative,
     round-off 1e-16 / 1e-7; margin 1e-6 of the largest coefficient."""
-    scale = FILM["viscosity"] * OMEGA * 0.025 * FILM["length"] ** 3 / (4 * C ** 2)
-    load = scale * eps / (1 - eps ** 2) ** 2 * math.sqrt(16 * eps ** 2
-                                                        + math.pi ** 2 * (1 - eps ** 2))
+    load = load_for(eps)
     sys_ = build_system(journal_model(tmp_path, load))
     rhs = RightHandSide(sys_, np.ones(sys_.nmesh, np.int8) * 0)
     q = np.array([0.3 * C, -0.3 * C])
@@ -197,3 +211,54 @@ def test_static_eccentricity_of_a_loaded_journal_in_the_system(tmp_path, eps):
     K_ref, C_ref = film_coefficients(eps, OMEGA, **FILM)
     np.testing.assert_allclose(K_sys, K_ref, rtol=0, atol=1e-6 * np.abs(K_ref).max())
     np.testing.assert_allclose(C_sys, C_ref, rtol=0, atol=1e-6 * np.abs(C_ref).max())
+
+
+@pytest.mark.parametrize("eps", [0.3, 0.9])
+def test_a_loaded_journal_settles_at_the_static_eccentricity(tmp_path, eps):
+    """A run (compiled path) started 0.05 c beside the equilibrium, the load W(eps) on the
+    carrier and the shaft turning, ends at the closed form's eccentricity and attitude. The
+    run lasts 25 / sigma, sigma the slowest decay rate of the linearised film (eigenvalues
+    of M, K, C from film_coefficients: 89 /s at eps 0.3, 575 /s at 0.9), so the transient
+    has decayed to e^-25 ~ 1e-11 of its start (times the eigenvector conditioning, below
+    10 here); what remains is the integration's error at rtol 1e-9 (G rtol, G < 100:
+    test_compiled.py): margin 1e-6 on eps and on the angle."""
+    K, Cm = film_coefficients(eps, OMEGA, **FILM)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-K / MASS, -Cm / MASS]])
+    sigma = -np.linalg.eigvals(A).real.max()
+    ratio, attitude = static_eccentricity(load_for(eps), OMEGA, **FILM)
+    x0, y0 = ratio * C * math.sin(attitude), -ratio * C * math.cos(attitude)
+    model = journal_model(tmp_path, load_for(eps), x0=x0 + 0.05 * C, y0=y0)
+    run = em.simulate(model, 25 / sigma, rtol=1e-9, backend="compiled")
+    x, y = run.positions[-1, 0], run.positions[-1, 1]
+    assert math.hypot(x, y) / C == pytest.approx(ratio, abs=1e-6)
+    assert math.atan2(x, -y) == pytest.approx(attitude, abs=1e-6)
+    assert len(run.event_t) == 0                  # the film carries it: no dry contact
+
+
+def test_dry_contacts_are_located_and_the_energy_balances(tmp_path):
+    """A journal driven round by a rotating 3 kN force at 150 Hz with the film held beyond
+    eps 0.6 (eccentricity_limit) so that it reaches the bushing: its dry contact (undamped
+    here, 1e9 N/m) changes state at located events, each at e = c -+ h (the hysteresis
+    1e-12 m; Brent's xtol 1e-15 s at |e'| < 1 m/s adds 1e-15 m): margin 2e-12 m. Energy
+    (kinetic + the contact's k (e - c)^2 / 2) balances the loads' work less the film's
+    dissipation -F . v to 1e-6 of the energy turned over: the work and dissipation are
+    integrated in the state at rtol 1e-9, their error G rtol with G < 100."""
+    model = journal_model(tmp_path, 200.0, amplitude=3000.0, limit=0.6, y0=-0.5 * C)
+    run = em.simulate(model, 0.02, rtol=1e-9, backend="compiled")
+    journal = run.mesh_names.index("journal on g_x g_y")
+    assert run.parameters.contact_kind[journal] == "contact"
+    events = np.flatnonzero(run.event_mesh == journal)
+    assert len(events) >= 6
+    np.testing.assert_array_equal(np.abs(run.event_before[events] - run.event_after[events]),
+                                  1)
+    for t_event in run.event_t[events]:
+        rows = np.flatnonzero(run.t == t_event)
+        assert len(rows) == 2                     # the samples before and after the change
+        e = np.hypot(run.positions[rows, 0], run.positions[rows, 1])
+        assert np.abs(e - C).max() <= 2e-12
+    e = np.hypot(run.positions[:, 0], run.positions[:, 1])
+    touching = run.states[:, journal] == 1
+    assert np.all(e[touching] >= C - 2e-12) and np.all(e[~touching] <= C + 2e-12)
+    assert e.max() > C + 1e-8                     # it did press into the bushing
+    assert energy_residual(run) <= 1e-6
+    assert run.dissipated[-1] > 0                 # over its orbits the film takes energy out
