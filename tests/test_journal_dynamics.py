@@ -262,3 +262,19 @@ def test_dry_contacts_are_located_and_the_energy_balances(tmp_path):
     assert e.max() > C + 1e-8                     # it did press into the bushing
     assert energy_residual(run) <= 1e-6
     assert run.dissipated[-1] > 0                 # over its orbits the film takes energy out
+
+
+def test_compiled_and_scipy_paths_agree_on_film_and_contact(tmp_path):
+    """The two paths on the orbiting journal with film and dry contact (6 kN at 150 Hz,
+    3.5 ms: the journal reaches the bushing twice and leaves it), with tests/test_compiled.py's derived margins: the
+    same contact changes, the compiled run's error against a scipy run at rtol/10 within
+    SPREAD times the scipy run's own (or SPREAD rtol), event times likewise."""
+    from test_compiled import assert_same_run, reference
+    from engine_model.compiled import integrate_compiled
+    sys_ = build_system(journal_model(tmp_path, 200.0, amplitude=6000.0, limit=0.6,
+                                      y0=-0.9 * C, contact_damping=300.0))
+    rtol, t_end = 1e-10, 3.5e-3
+    a = integrate(sys_, 0.0, t_end, SolverSettings(rtol=rtol))
+    b = integrate_compiled(sys_, 0.0, t_end, SolverSettings(rtol=rtol))
+    assert b.stats["backend"] == "compiled" and a.stats["contact_changes"] >= 2
+    assert_same_run(sys_, a, b, reference(sys_, t_end, rtol), rtol)
