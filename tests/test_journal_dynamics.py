@@ -278,3 +278,58 @@ def test_compiled_and_scipy_paths_agree_on_film_and_contact(tmp_path):
     b = integrate_compiled(sys_, 0.0, t_end, SolverSettings(rtol=rtol))
     assert b.stats["backend"] == "compiled" and a.stats["contact_changes"] >= 2
     assert_same_run(sys_, a, b, reference(sys_, t_end, rtol), rtol)
+
+
+# --- the reference engine on oil-film idler bushings ------------------------------------
+# Idler bushings (docs/countermeasures.md, "Journal bearings"): radial clearance 50 um (the
+# middle of the issue's 25-75 um); SAE 15W-40 in the film at about 100 C, 0.012 Pa s (SAE
+# J300 grade 40: 12.5-16.3 mm^2/s at 100 C, a 15W-40 about 15 mm^2/s, density 0.82); the
+# bushing as long as the gear's face (idler 1: 30 mm, idlers 2, 3: 25 mm) on the idlers'
+# 50 mm bore (urdf/timing_train_i6.toml); dry contact 1e9 N/m, 2.3e4 N s/m (damping ratio
+# 0.2 on idler 1's 3.4 kg).
+IDLER_BUSHINGS = {"idler1": 0.030, "idler2": 0.025, "idler3": 0.025}
+
+
+def oil_film_engine(folder: Path) -> Path:
+    """urdf/timing_train_i6.urdf with the three idlers' <em:bearing> springs replaced by
+    oil-film journals, written into ``folder`` beside a copy of its tables."""
+    import shutil
+    shutil.copytree(ROOT / "torques", folder / "torques")
+    (folder / "urdf").mkdir()
+    text = (ROOT / "urdf" / "timing_train_i6.urdf").read_text()
+    for gear, length in IDLER_BUSHINGS.items():
+        for axis in "xy":
+            text, count = re.subn(rf'(<joint name="{gear}_{axis}"[^\n]*\n)\s*<em:bearing[^>]*/>',
+                                  r"\1", text)
+            assert count == 1
+        text = text.replace("</robot>", f"""  <em:journal joints="{gear}_x {gear}_y" clearance="50e-6"
+    law="short_bearing" viscosity="0.012" length="{length}" diameter="0.05"
+    contact_stiffness="1e9" contact_damping="2.3e4"/>
+</robot>""")
+    path = folder / "urdf" / "timing_train_i6_oil_film.urdf"
+    path.write_text(text)
+    return path
+
+
+def test_the_reference_engine_runs_on_oil_film_idler_bushings(tmp_path):
+    """One engine cycle at 1200 rpm (compiled path) with the idlers on oil films: it runs,
+    the energy balances (1e-6 of the energy turned over, as above), each idler's journal
+    orbits inside its clearance (the film carries the tooth forces: no dry contact), and
+    each film takes energy out of the vibration over the cycle (its -F . v, by the
+    trapezoidal rule on the recorded steps)."""
+    from engine_model.rhs import journal_film_forces
+    model = em.load_model(oil_film_engine(tmp_path), allow_outside=True)
+    run = em.simulate(model, speed_rpm=1200, cycles=1)
+    assert run.status == 0
+    assert energy_residual(run) <= 1e-6
+    sys_ = build_system(model)
+    fx, fy = journal_film_forces(sys_, run.positions, run.velocities)
+    power = -(fx * run.velocities[:, sys_.journal_x_dof]
+              + fy * run.velocities[:, sys_.journal_y_dof])
+    for i, gear in enumerate(IDLER_BUSHINGS):
+        x, y = run.positions[:, sys_.journal_x_dof[i]], run.positions[:, sys_.journal_y_dof[i]]
+        eps = np.hypot(x, y) / 50e-6
+        assert eps.max() < 0.95, gear
+        assert np.trapezoid(power[:, i], run.t) > 0, gear
+        journal = run.mesh_names.index(f"journal on {gear}_x {gear}_y")
+        assert not np.any(run.event_mesh == journal)
