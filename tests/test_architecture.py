@@ -27,7 +27,7 @@ LAYERS = [
     ("reader", ["elements", "kinematics", "geometry", "loader", "spec", "table_sources", "spec_source", "remedy_reader"]),
     ("system", ["system"]),
     ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),
-    ("solvers", ["integrate", "compiled", "equilibrium"]),
+    ("solvers", ["integrate", "compiled", "equilibrium", "journal_statics"]),
     ("run", ["run", "results", "results_v1", "run_assembly", "simulate", "export"]),
     ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots"]),
     ("studies", ["sweep", "study", "sweep_plots", "reference_engine"]),

@@ -333,3 +333,24 @@ def test_the_reference_engine_runs_on_oil_film_idler_bushings(tmp_path):
         assert np.trapezoid(power[:, i], run.t) > 0, gear
         journal = run.mesh_names.index(f"journal on {gear}_x {gear}_y")
         assert not np.any(run.event_mesh == journal)
+
+
+def test_check_prints_each_journals_operating_point(tmp_path):
+    """`check`: the journal's load (the mean load on its carrier, 200 N here, found with the
+    journal held by a stiff spring: W / STIFF = 2e-11 m of displacement changes nothing
+    else in this model, so W to 1e-9), the closed form's eccentricity, attitude, Sommerfeld
+    number and film stiffness at the nominal speed, as printed (4 to 6 digits)."""
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    path = tmp_path / "journal.urdf"
+    path.write_text(journal_urdf(200.0))
+    result = CliRunner().invoke(main, ["check", str(path)])
+    assert result.exit_code == 0, result.output
+    eps, attitude = static_eccentricity(200.0, OMEGA, **FILM)
+    K, _ = film_coefficients(eps, OMEGA, **FILM)
+    S = FILM["viscosity"] * OMEGA / (2 * math.pi) * 0.02 * 0.05 / 200.0 * (0.025 / C) ** 2
+    line = next(t for t in result.output.splitlines() if "static eccentricity" in t)
+    assert line == (f"  journal on g_x g_y: load 200 N at 300 rad/s: static eccentricity "
+                    f"ratio {eps:.4f}, attitude {math.degrees(attitude):.2f} deg, Sommerfeld "
+                    f"number {S:.4g}, film stiffness K_rr {K[0, 0]:.4g}, K_rt {K[0, 1]:.4g}, "
+                    f"K_tr {K[1, 0]:.4g}, K_tt {K[1, 1]:.4g} N/m")

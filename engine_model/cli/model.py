@@ -51,6 +51,9 @@ def check(model: str, allow_outside: bool) -> None:
                f" nominal speeds (rad/s): " + ", ".join(
                    f"{n} {w:.6g}" for n, w, r in zip(sys_.joint_names, sys_.omega_nominal,
                                                     sys_.joint_rotational) if r))
+    from ..journal_statics import journal_operating_points
+    for point in journal_operating_points(sys_):       # at the nominal speed and mean loads
+        click.echo(f"  {point.describe()}")
 
 
 @click.command()
