@@ -31,7 +31,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from scipy import integrate as _ivp
-from scipy.optimize import brentq
+from scipy.optimize import approx_fprime, brentq
 
 from .physics.contact import contact_state, guards
 from .physics.tables import hermite_extremes
@@ -40,6 +40,7 @@ from .system import System
 
 METHODS = {"DOP853": _ivp.DOP853, "RK45": _ivp.RK45, "RK23": _ivp.RK23,
            "Radau": _ivp.Radau, "BDF": _ivp.BDF, "LSODA": _ivp.LSODA}
+IMPLICIT = (_ivp.Radau, _ivp.BDF, _ivp.LSODA)
 _SAMPLES = np.linspace(0.0, 1.0, 9)[1:]
 ABORTED = "aborted at t = {t:.9g} s"   # stats["aborted_at"] holds t
 
@@ -140,6 +141,20 @@ def unscalable_derivative(f: np.ndarray, x: np.ndarray, nv: int, rtol: float,
     return int(bad[0]) if bad.size else -1
 
 
+def difference_jacobian(rhs, scale: float):
+    """df/dx for the implicit methods by forward differences with a fixed step per
+    component, sqrt(eps) max(|x_i|, scale) (scale = atol / rtol: the size the tolerances
+    treat as small). scipy's own num_jac adapts each column's step and grows it tenfold
+    per call where the column changes nothing (the energy accumulators, a driven joint's
+    unused slot) until it overflows and the Jacobian turns NaN (seen with the journal
+    bearings' stiff film, docs/countermeasures.md)."""
+    root_eps = np.sqrt(np.finfo(float).eps)
+
+    def jacobian(t, x):
+        return approx_fprime(x, lambda z: rhs(t, z), root_eps * np.maximum(np.abs(x), scale))
+    return jacobian
+
+
 def integrate(sys: System, t_start: float, t_end: float, settings: SolverSettings,
               abort: np.ndarray | None = None) -> Trajectory:
     settings.check()
@@ -182,11 +197,14 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
         return min(settings.max_step, float(np.min(settings.step_cap_fraction * 2 * half[free]
                                                    / speed)))
 
+    implicit = dict(jac=difference_jacobian(rhs, atol / settings.rtol)) \
+        if method in IMPLICIT else {}
+
     def new_solver(t0, x0, first):
         span = t_end - t0
         return method(rhs, t0, x0, t_end, rtol=settings.rtol, atol=atol,
                       max_step=step_cap(k), first_step=None if first is None
-                      else min(first, span))
+                      else min(first, span), **implicit)
 
     try:
         solver = new_solver(t_start, x, None) if t_end > t_start else None

@@ -354,3 +354,23 @@ def test_check_prints_each_journals_operating_point(tmp_path):
                     f"ratio {eps:.4f}, attitude {math.degrees(attitude):.2f} deg, Sommerfeld "
                     f"number {S:.4g}, film stiffness K_rr {K[0, 0]:.4g}, K_rt {K[0, 1]:.4g}, "
                     f"K_tr {K[1, 0]:.4g}, K_tt {K[1, 1]:.4g} N/m")
+
+
+def test_an_implicit_method_on_the_scipy_path_runs_the_stiff_film(tmp_path):
+    """A journal pressed towards the wall by a 20 kN force at 30 Hz (eps to 0.95, where the
+    film's squeeze damping K pi (1 + 2 eps^2) / (2 c s^5/2) = 2.4e7 N s/m on 0.5 kg makes
+    DOP853's steps 1e-7 s): Radau (scipy path, its Jacobian by fixed-step differences,
+    integrate.difference_jacobian) takes a fiftieth of DOP853's steps and ends where the
+    compiled DOP853 run does: its error against a compiled run at rtol/100 within SPREAD
+    (30, tests/test_compiled.py) times the compiled run's own at the same rtol."""
+    from test_compiled import SPREAD, state_error
+    from engine_model.compiled import integrate_compiled
+    sys_ = build_system(journal_model(tmp_path, 200.0, amplitude=20000.0, frequency=30.0,
+                                      y0=-0.5 * C))
+    rtol, t_end = 1e-8, 4e-3
+    ref = integrate_compiled(sys_, 0.0, t_end, SolverSettings(rtol=rtol / 100))
+    a = integrate_compiled(sys_, 0.0, t_end, SolverSettings(rtol=rtol))
+    b = integrate(sys_, 0.0, t_end, SolverSettings(rtol=rtol, method="Radau"))
+    assert a.status == b.status == ref.status == 0
+    assert b.stats["nsteps"] * 20 < a.stats["nsteps"]
+    assert state_error(b, ref) <= SPREAD * max(state_error(a, ref), rtol)
