@@ -374,3 +374,27 @@ def test_an_implicit_method_on_the_scipy_path_runs_the_stiff_film(tmp_path):
     assert a.status == b.status == ref.status == 0
     assert b.stats["nsteps"] * 20 < a.stats["nsteps"]
     assert state_error(b, ref) <= SPREAD * max(state_error(a, ref), rtol)
+
+
+def test_in_a_steady_orbit_the_film_takes_out_what_the_load_puts_in(tmp_path):
+    """A rotating 600 N force at 150 Hz on the journal (200 N steady beside it): once the
+    start has decayed (25 / sigma at eps 0.5, sigma 164 /s: e^-25 of it left) the orbit is
+    periodic, so over its last period the kinetic energy returns (no potential: the journal
+    never touches) and the loads' work equals the film's dissipation -int F . v, which is
+    positive: the film does no net work but dissipation, though its wedge pushes the journal
+    round. Margins: the period's kinetic energy change against the work, 1e-6 (the
+    remaining transient e^-25 ~ 1e-11, the integration's error at rtol 1e-9)."""
+    model = journal_model(tmp_path, 200.0, amplitude=600.0, y0=-0.5 * C)
+    period = 1 / 150.0
+    settled = period * math.ceil(25 / 164 / period)
+    first = em.simulate(model, settled, rtol=1e-9, backend="compiled")
+    run = em.simulate(model, settled + period, t_start=settled, rtol=1e-9, backend="compiled",
+                      initial=first)
+    assert run.t[0] == settled
+    work = run.work_in[-1] - run.work_in[0]
+    film = run.dissipated[-1] - run.dissipated[0]
+    change = run.kinetic_energy[-1] - run.kinetic_energy[0]
+    assert work > 0 and film > 0
+    assert abs(change) <= 1e-6 * work
+    assert film == pytest.approx(work, rel=2e-6)
+    assert len(run.event_t) == 0
