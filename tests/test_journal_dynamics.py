@@ -382,8 +382,9 @@ def test_in_a_steady_orbit_the_film_takes_out_what_the_load_puts_in(tmp_path):
     periodic, so over its last period the kinetic energy returns (no potential: the journal
     never touches) and the loads' work equals the film's dissipation -int F . v, which is
     positive: the film does no net work but dissipation, though its wedge pushes the journal
-    round. Margins: the period's kinetic energy change against the work, 1e-6 (the
-    remaining transient e^-25 ~ 1e-11, the integration's error at rtol 1e-9)."""
+    round. Margins: the period's change of the journal's kinetic energy against the work
+    and of its position against c, 1e-6 (the remaining transient e^-25 ~ 1e-11, the
+    integration's error at rtol 1e-9)."""
     model = journal_model(tmp_path, 200.0, amplitude=600.0, y0=-0.5 * C)
     period = 1 / 150.0
     settled = period * math.ceil(25 / 164 / period)
@@ -393,8 +394,11 @@ def test_in_a_steady_orbit_the_film_takes_out_what_the_load_puts_in(tmp_path):
     assert run.t[0] == settled
     work = run.work_in[-1] - run.work_in[0]
     film = run.dissipated[-1] - run.dissipated[0]
-    change = run.kinetic_energy[-1] - run.kinetic_energy[0]
+    v = run.velocities[[0, -1], :2]
+    change = 0.5 * MASS * np.diff((v ** 2).sum(axis=1))[0]    # the gear's spin is fixed
     assert work > 0 and film > 0
     assert abs(change) <= 1e-6 * work
+    np.testing.assert_allclose(run.positions[-1, :2], run.positions[0, :2], rtol=0,
+                               atol=1e-6 * C)
     assert film == pytest.approx(work, rel=2e-6)
     assert len(run.event_t) == 0
