@@ -86,5 +86,5 @@ def test_a_squeezing_film_resists():
     c = FILM["clearance"]
     fx, fy = film_force(0.5 * c, 0.0, 0.01, 0.0, 0.0, **FILM)   # moving out, no rotation
     assert fx < 0 and fy == pytest.approx(0.0, abs=1e-12 * abs(fx))
-    fx, fy = film_force(0.5 * c, 0.0, -0.01, 0.0, 0.0, **FILM)  # moving in: the film is
-    assert fx > 0 and fy == pytest.approx(0.0, abs=1e-12 * abs(fx))   # torn, less force
+    fx, fy = film_force(0.5 * c, 0.0, -0.01, 0.0, 0.0, **FILM)  # moving in: the film closing
+    assert fx > 0 and fy == pytest.approx(0.0, abs=1e-12 * abs(fx))   # behind pushes back
