@@ -100,14 +100,48 @@ class Trajectory:
     stats: dict = field(default_factory=dict)
 
 
+MIN_CHUNK_ROWS = 16
+
+
+def check_chunking(sink, chunk_rows: int) -> None:
+    """``sink`` (a callable taking a Trajectory piece) needs ``chunk_rows`` >= MIN_CHUNK_ROWS."""
+    from .errors import EngineModelError
+    if sink is not None and not (isinstance(chunk_rows, int) and chunk_rows >= MIN_CHUNK_ROWS):
+        raise EngineModelError(f"chunk_rows must be a whole number >= {MIN_CHUNK_ROWS}, got "
+                               f"{chunk_rows!r}")
+
+
 class _Recorder:
     """Keeps samples; with ``output_rate`` only one per 1/output_rate seconds, except the
-    pairs at contact changes and the last sample."""
+    pairs at contact changes and the last sample. With a ``sink``, every ``chunk_rows``
+    samples the kept ones but the last, and the contact changes so far (``events``), go to
+    it as a Trajectory piece; the last stays, for the spacing test."""
 
-    def __init__(self, output_rate: float | None = None):
+    def __init__(self, output_rate: float | None = None, sink=None, chunk_rows: int = 0,
+                 events: list | None = None, nmesh: int = 0):
         self.t, self.x, self.xdot, self.state = [], [], [], []
         self.spacing = 0.0 if not output_rate else 1.0 / output_rate
         self.pending = None
+        self.sink, self.chunk_rows, self.nmesh = sink, chunk_rows, nmesh
+        self.events = [] if events is None else events
+        self.handed_events = 0
+
+    def piece(self) -> Trajectory:
+        """What is recorded, as a Trajectory (status 0, no statistics)."""
+        ev = np.array(self.events, dtype=float).reshape(-1, 5)
+        return Trajectory(
+            t=np.array(self.t), x=np.array(self.x), xdot=np.array(self.xdot),
+            state=np.array(self.state, np.int8).reshape(len(self.t), self.nmesh),
+            event_t=ev[:, 0], event_mesh=ev[:, 1].astype(int),
+            event_from=ev[:, 2].astype(np.int8), event_to=ev[:, 3].astype(np.int8),
+            event_rate=ev[:, 4], status=0, message="", failed_mesh=None)
+
+    def hand_out(self):
+        last = (self.t.pop(), self.x.pop(), self.xdot.pop(), self.state.pop())
+        self.sink(self.piece())
+        self.handed_events += len(self.events)
+        del self.events[:]
+        self.t, self.x, self.xdot, self.state = ([v] for v in last)
 
     def offer(self, t, x, xdot, state):
         """A plain step end: kept if far enough from the last kept sample."""
@@ -122,6 +156,8 @@ class _Recorder:
 
     def add(self, t, x, xdot, state):
         self.pending = None
+        if self.sink is not None and len(self.t) >= self.chunk_rows - 1:
+            self.hand_out()
         self.t.append(t)
         self.x.append(np.array(x, float))
         self.xdot.append(np.array(xdot, float))
@@ -141,8 +177,13 @@ def unscalable_derivative(f: np.ndarray, x: np.ndarray, nv: int, rtol: float,
 
 
 def integrate(sys: System, t_start: float, t_end: float, settings: SolverSettings,
-              abort: np.ndarray | None = None) -> Trajectory:
+              abort: np.ndarray | None = None, sink=None, chunk_rows: int = 0) -> Trajectory:
+    """The hybrid integration (the module's contract). ``sink`` (a callable, or None):
+    receives the run in Trajectory pieces of up to ``chunk_rows`` samples and their contact
+    changes, in order, while it runs; the returned Trajectory then holds the rest. The
+    integration does not depend on it."""
     settings.check()
+    check_chunking(sink, chunk_rows)
     wall = _time.perf_counter()
     method = METHODS[settings.method]
     h_hyst = settings.hysteresis
@@ -162,14 +203,14 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
     state = np.where(switching, contact_state(k.d, k.d_back, half, two, drive_flank),
                      1).astype(np.int8)
     rhs = RightHandSide(sys, state)
-    rec = _Recorder(settings.output_rate)
+    events: list[tuple[float, int, int, int, float]] = []
+    rec = _Recorder(settings.output_rate, sink, chunk_rows, events, sys.nmesh)
     try:
         rec.add(t_start, x, rhs(t_start, x), state)
     except NonFiniteDerivative as exc:
         from .errors import EngineModelError
         raise EngineModelError(f"the initial state gives a non-finite acceleration "
                                f"(joint '{sys.joint_names[exc.index % sys.nv]}')") from None
-    events: list[tuple[float, int, int, int, float]] = []
     recent = [deque(maxlen=settings.chatter_limit) for _ in range(sys.nmesh)]
     status, message, failed_mesh = 0, "reached t_end", None
     nsteps, segments, aborted_at = 0, 1, None
@@ -270,18 +311,15 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
         message = (f"non-finite acceleration at t = {exc.t:.9g} s (joint "
                    f"'{sys.joint_names[exc.index % sys.nv]}')")
     rec.flush()
-    ev = np.array(events, dtype=float).reshape(-1, 5)
-    stats = dict(nsteps=nsteps, nfev=rhs.nfev, segments=segments, contact_changes=len(events),
+    stats = dict(nsteps=nsteps, nfev=rhs.nfev, segments=segments,
+                 contact_changes=len(events) + rec.handed_events,
                  wall_time=_time.perf_counter() - wall, settings=asdict(settings),
                  atol_used=atol)
     if aborted_at is not None:
         stats["aborted_at"] = aborted_at
-    return Trajectory(
-        t=np.array(rec.t), x=np.array(rec.x), xdot=np.array(rec.xdot),
-        state=np.array(rec.state).reshape(len(rec.t), sys.nmesh),
-        event_t=ev[:, 0], event_mesh=ev[:, 1].astype(int), event_from=ev[:, 2].astype(np.int8),
-        event_to=ev[:, 3].astype(np.int8), event_rate=ev[:, 4], status=status, message=message,
-        failed_mesh=failed_mesh, stats=stats)
+    traj = rec.piece()
+    traj.status, traj.message, traj.failed_mesh, traj.stats = status, message, failed_mesh, stats
+    return traj
 
 
 def _locate(sys, rhs, solver, t_old, t_new, suspect, h_hyst, extra):

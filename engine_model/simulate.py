@@ -38,7 +38,8 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
              max_step: float = np.inf, backend: str = "auto", check: bool = True,
              speed_rpm: float | None = None, cycles: float | None = None, settle: float = 0.0,
              window: tuple[float, float] | None = None, record: str = "all",
-             initial: str = "file", time_limit: float | None = None, **settings) -> Run:
+             initial: str = "file", time_limit: float | None = None, sink=None,
+             chunk_rows: int = 4096, **settings) -> Run:
     """Integrate ``model`` from ``t_start`` to ``t_end`` (s) and return a Run.
 
     For engine models (one drive): ``speed_rpm`` runs the drive at that speed (its {rpm}
@@ -63,6 +64,11 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     ``status == -1`` and its message. ``time_limit`` (wall seconds of the integration) ends
     it before the next step after that time, on either backend, with the message
     "time limit of T s exceeded at t = ... s".
+
+    ``sink`` (a callable, or None): receives the run while it runs, as Runs of up to
+    ``chunk_rows`` consecutive samples with their contact changes (in order, each sample
+    once); the returned Run is then the rest, after the last piece given. The integration
+    does not depend on it (engine_model/streaming.py writes a long run to a file with it).
     """
     from .errors import EngineModelError, SolverError
     if time_limit is not None and (isinstance(time_limit, bool) or not (
@@ -95,6 +101,8 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     backend = resolve_backend(backend, method)
     if record not in RECORDS:
         raise EngineModelError(f"unknown record '{record}'; choose one of {', '.join(RECORDS)}")
+    if sink is not None and record != "all":
+        raise EngineModelError("a sink receives every sample: record must be 'all'")
     sys = build_system(model)
     if initial == "static":              # engine_model/equilibrium.py
         from .equilibrium import static_start
@@ -107,8 +115,10 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
         from .compiled import integrate_compiled as integrator
     else:
         integrator = integrate
+    pieces = None if sink is None else (lambda piece: sink(assemble_run(model, sys, piece)))
     with abort_after(time_limit) as abort:
-        traj = integrator(sys, float(t_start), float(t_end), options, abort)
+        traj = integrator(sys, float(t_start), float(t_end), options, abort, pieces,
+                          chunk_rows)
     traj.stats.setdefault("backend", "scipy")
     if "aborted_at" in traj.stats:
         traj.message = (f"time limit of {time_limit:g} s exceeded at t = "

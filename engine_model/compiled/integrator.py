@@ -17,7 +17,7 @@ from dataclasses import asdict
 import numpy as np
 
 from ..errors import EngineModelError
-from ..integrate import ABORTED, SolverSettings, Trajectory, integrate
+from ..integrate import ABORTED, SolverSettings, Trajectory, check_chunking, integrate
 from ..system import System
 from . import kernels
 from .pack import pack
@@ -29,11 +29,14 @@ _EPS = np.finfo(float).eps
 
 
 def integrate_compiled(sys: System, t_start: float, t_end: float, settings: SolverSettings,
-                       abort: np.ndarray | None = None) -> Trajectory:
+                       abort: np.ndarray | None = None, sink=None,
+                       chunk_rows: int = 0) -> Trajectory:
     """Integrate ``sys`` from ``t_start`` to ``t_end`` (s) as integrate.integrate does;
     ``abort`` as there (a numpy int8 array of length 1 that another thread may set to 1:
-    the compiled loop runs without the GIL, so only such a flag can stop it)."""
+    the compiled loop runs without the GIL, so only such a flag can stop it); ``sink`` and
+    ``chunk_rows`` as there (the compiled loop hands its buffers out, kernels.hand_out)."""
     settings.check()
+    check_chunking(sink, chunk_rows)
     if abort is None:
         abort = np.zeros(1, np.int8)
     elif not (isinstance(abort, np.ndarray) and abort.dtype == np.int8 and abort.shape == (1,)):
@@ -42,7 +45,7 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
         raise EngineModelError(f"the compiled backend supports method 'DOP853' only, got "
                                f"'{settings.method}'; use backend 'scipy' for other methods")
     if not sys.constant_mass:
-        traj = integrate(sys, t_start, t_end, settings, abort)
+        traj = integrate(sys, t_start, t_end, settings, abort, sink, chunk_rows)
         traj.stats["backend"] = FALLBACK_NOTE
         return traj
     wall = _time.perf_counter()
@@ -61,18 +64,28 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
         rtol = 100 * _EPS
     spacing = 0.0 if not settings.output_rate else 1.0 / settings.output_rate
     F, I = pack(sys)
-    (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
-     segments) = kernels.integrate(
-        F, I, np.ascontiguousarray(sys.initial_state(), dtype=np.float64),
-        float(t_start), float(t_end), float(rtol), float(atol), float(settings.max_step),
-        float(h_hyst), float(settings.step_cap_fraction), int(settings.chatter_limit),
-        float(settings.chatter_window), int(settings.max_steps), float(spacing), abort)
+    handed = [0]            # events handed out to the sink
+    key = id(handed)
+
+    def take(T, X, XD, S, E):
+        handed[0] += len(E)
+        sink(trajectory_piece(sys, T, X, XD, S, E))
+    kernels.SINKS[key] = take
+    try:
+        (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
+         segments) = kernels.integrate(
+            F, I, np.ascontiguousarray(sys.initial_state(), dtype=np.float64),
+            float(t_start), float(t_end), float(rtol), float(atol), float(settings.max_step),
+            float(h_hyst), float(settings.step_cap_fraction), int(settings.chatter_limit),
+            float(settings.chatter_window), int(settings.max_steps), float(spacing), abort,
+            int(chunk_rows) if sink is not None else 0, key)
+    finally:
+        del kernels.SINKS[key]
     if status == kernels.INITIAL_NON_FINITE:
         raise EngineModelError(f"the initial state gives a non-finite acceleration "
                                f"(joint '{sys.joint_names[fail_index]}')")
     # copies: the buffers may be up to twice as long as what was recorded
-    t, x, xdot, state, ev = T[:nrec].copy(), X[:nrec].copy(), XD[:nrec].copy(), \
-        S[:nrec].copy(), E[:nev].copy()
+    piece = trajectory_piece(sys, T[:nrec], X[:nrec], XD[:nrec], S[:nrec], E[:nev])
     del T, X, XD, S, E
     message, failed_mesh = "reached t_end", None
     if status == kernels.MAX_STEPS:
@@ -94,13 +107,21 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
     if fail_mesh >= 0:
         failed_mesh = sys.mesh_names[fail_mesh]
     stats = dict(nsteps=int(nsteps), nfev=int(nfev), segments=int(segments),
-                 contact_changes=len(ev), wall_time=_time.perf_counter() - wall,
+                 contact_changes=len(piece.event_t) + handed[0],
+                 wall_time=_time.perf_counter() - wall,
                  settings=asdict(settings), atol_used=atol, backend="compiled")
     if status == kernels.ABORTED:
         stats["aborted_at"] = float(fail_t)
+    piece.status = 0 if status == kernels.OK else -1
+    piece.message, piece.failed_mesh, piece.stats = message, failed_mesh, stats
+    return piece
+
+
+def trajectory_piece(sys: System, T, X, XD, S, E) -> Trajectory:
+    """Copies of recorded rows (samples T, X, XD, S; events E of 5 columns) as a
+    Trajectory (status 0, no statistics)."""
     return Trajectory(
-        t=t, x=x, xdot=xdot, state=state.reshape(len(t), sys.nmesh),
-        event_t=ev[:, 0].copy(), event_mesh=ev[:, 1].astype(int),
-        event_from=ev[:, 2].astype(np.int8), event_to=ev[:, 3].astype(np.int8),
-        event_rate=ev[:, 4].copy(), status=0 if status == kernels.OK else -1,
-        message=message, failed_mesh=failed_mesh, stats=stats)
+        t=T.copy(), x=X.copy(), xdot=XD.copy(), state=S.reshape(len(T), sys.nmesh).copy(),
+        event_t=E[:, 0].copy(), event_mesh=E[:, 1].astype(int),
+        event_from=E[:, 2].astype(np.int8), event_to=E[:, 3].astype(np.int8),
+        event_rate=E[:, 4].copy(), status=0, message="", failed_mesh=None)

@@ -32,7 +32,7 @@ import hashlib
 from pathlib import Path
 
 import numpy as np
-from numba import njit, types
+from numba import njit, objmode, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 from scipy.integrate._ivp import dop853_coefficients as _dop
@@ -773,6 +773,30 @@ def record_event(E, n, t, j, old, new, rate):
     return E, n + 1
 
 
+SINKS: dict = {}     # key -> callable(t, x, xdot, state, events): where hand_out gives chunks
+
+
+def take_chunk(key, T, X, XD, S, E):
+    """Plain Python, called from the compiled loop (objmode): the sink may keep copies only."""
+    SINKS[key](T, X, XD, S, E)
+
+
+@njit(cache=True, error_model="numpy")
+def hand_out(key, T, X, XD, S, n, E, nev):
+    """Give samples 0 .. n-2 and every event to the sink ``key``; the last sample stays (as
+    row 0): the decimation compares with it, so a chunked run keeps what an unchunked keeps.
+    Returns the new counts (1 sample, 0 events)."""
+    with objmode():
+        take_chunk(key, T[:n - 1], X[:n - 1], XD[:n - 1], S[:n - 1], E[:nev])
+    T[0] = T[n - 1]
+    for c in range(X.shape[1]):
+        X[0, c] = X[n - 1, c]
+        XD[0, c] = XD[n - 1, c]
+    for c in range(S.shape[1]):
+        S[0, c] = S[n - 1, c]
+    return np.int64(1), np.int64(0)
+
+
 @njit(cache=True, error_model="numpy")
 def copy(src, dst):
     for i in range(src.shape[0]):
@@ -794,12 +818,14 @@ def unscalable_derivative(f, y, nv, rtol, atol):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fraction,
-              chatter_limit, chatter_window, max_steps, spacing, abort):
+              chatter_limit, chatter_window, max_steps, spacing, abort, chunk=0, sink=-1):
     """integrate.integrate in one compiled loop. Returns the recorded samples (buffers and
     their count), the events (t, mesh, from, to, rate; buffer and count), the status, the
     failure's time and index (a mesh for CHATTER, else a joint), the mesh that chattered
     (-1: none) and the counts nsteps, nfev, segments. ``abort[0]`` set to non-zero by
-    another thread ends the loop before its next step with ABORTED."""
+    another thread ends the loop before its next step with ABORTED. ``chunk`` > 0: before a
+    step that could fill ``chunk`` samples, the buffers go to SINKS[sink] (hand_out) and
+    the loop goes on with the same state: the results do not depend on it."""
     F = borrowed(F_in)                         # the caller owns F_in and I_in
     I = borrowed(I_in)
     nv = I[NV]
@@ -876,6 +902,8 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             status, fail_t, fail_index = NON_FINITE_RHS, t_bad, bad % nv
             running = False
     while running:
+        if chunk > 0 and nrec + 2 >= chunk:    # a step records at most 2 samples
+            nrec, nev = hand_out(sink, T, X, XD, S, nrec, E, nev)
         if nsteps >= max_steps:
             status = MAX_STEPS
             break
