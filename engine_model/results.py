@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import replace as dataclasses_replace
 from pathlib import Path
 
 import numpy as np
@@ -19,10 +20,27 @@ from .results_v1 import derive_parameters
 from .run import Run, RunParameters, SolverStatistics
 
 FORMAT = "engine_model.run"
-FORMAT_VERSION = 2      # 2: the element parameters (RunParameters); 1 is still read
+# 3: what is kept (``keep``: full, decimated, metrics), the impact table and the metrics of
+# the run, written in chunks while it runs; 2: the element parameters (RunParameters);
+# 1 and 2 are still read
+FORMAT_VERSION = 3
 META_KEYS = ("model_name", "model_path", "model_file", "model_sha256", "package_version",
-             "referenced_files", "window", "speed_rpm")
-_JSON_META = ("referenced_files", "window")
+             "referenced_files", "window", "speed_rpm", "keep", "keep_rate", "metrics")
+_JSON_META = ("referenced_files", "window", "metrics")
+KEEPS = ("full", "decimated", "metrics")
+DECIMATED_RATE = 2000.0     # samples/s a decimated record keeps by default (docs/results.md)
+TIME_SERIES = ("t", "positions", "velocities", "accelerations", "deflections",
+               "deflection_rates", "deflection_accelerations", "forces", "states", "work_in",
+               "dissipated", "kinetic_energy", "potential_energy", "load_torques")
+EVENT_SERIES = ("event_t", "event_mesh", "event_before", "event_after", "event_velocity")
+IMPACT_COLUMNS = {  # name: (units, description) of the impact table, dimension "impact"
+    "impact_time": ("s", "time the teeth meet after being apart"),
+    "impact_mesh": ("1", "index of the contact element (dimension mesh)"),
+    "impact_flank": ("1", "+1 drive flank, -1 back flank"),
+    "impact_velocity": ("m/s", "entry velocity |d'|"),
+    "impact_impulse": ("N s", "integral of |F| over min(ARCT, the contact)"),
+    "impact_peak_force": ("N", "largest |F| in that interval"),
+}
 _V1_PARAMETERS = ("omega_nominal", "mesh_stiffness", "mesh_damping", "mesh_law", "mesh_kind")
 
 _PARAMETERS = {  # name: (RunParameters attribute, dim, units, description)
@@ -66,36 +84,143 @@ def _strings(values) -> np.ndarray:
     return np.array(list(values), dtype=h5py.string_dtype("utf-8"))
 
 
-def save_run(run: Run, path: str | Path) -> None:
-    """Write ``run`` to ``path``. The HDF5 image is built in memory and then written through
+def check_keep(keep: str, rate: float | None) -> float:
+    """The sample rate (samples/s) a record keeps: ``keep`` one of KEEPS; ``rate`` for
+    "decimated" (None: DECIMATED_RATE), else 0."""
+    from .errors import EngineModelError
+    if keep not in KEEPS:
+        raise EngineModelError(f"unknown keep '{keep}'; choose one of {', '.join(KEEPS)}")
+    if keep != "decimated":
+        return 0.0
+    rate = DECIMATED_RATE if rate is None else rate
+    if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and 0 < rate < np.inf):
+        raise EngineModelError(f"output_rate must be > 0 samples/s, got {rate!r}")
+    return float(rate)
+
+
+def kept_rows(t: np.ndarray, t0: float, rate: float, last_bin: float) -> tuple[np.ndarray, float]:
+    """Rows of samples ``t`` a decimated record keeps: the first sample in each interval
+    [t0 + k/rate, t0 + (k+1)/rate) (so at most rate samples per second; the samples of a
+    contact change are not kept for their own sake, the change is in the event table).
+    ``last_bin``: the interval of the last kept sample before these (-inf: none); returns
+    the rows and the new last_bin."""
+    bins = np.floor((np.asarray(t) - t0) * rate)
+    prev = np.concatenate([[last_bin], bins[:-1]])
+    rows = np.flatnonzero(bins > np.maximum.accumulate(prev))
+    return rows, (float(bins[rows[-1]]) if rows.size else last_bin)
+
+
+def select_rows(run: Run, rows) -> Run:
+    """``run`` with only the samples ``rows`` (its contact changes all kept)."""
+    import dataclasses
+    return dataclasses.replace(run, **{name: getattr(run, name)[rows] for name in TIME_SERIES})
+
+
+def decimated(run: Run, keep: str, rate: float | None = None) -> Run:
+    """The samples of ``run`` that ``keep`` keeps: every one ("full"), those of kept_rows
+    and the last ("decimated"), or the first and the last ("metrics"); meta says which."""
+    import dataclasses
+    rate = check_keep(keep, rate)
+    n = len(run.t)
+    if keep == "full":      # (a run read from a decimated file stays what it is)
+        return dataclasses.replace(run, meta={"keep": "full", "keep_rate": 0.0, **run.meta})
+    if keep == "metrics":
+        rows = np.unique([0, n - 1])
+    else:
+        rows = np.union1d(kept_rows(run.t, float(run.t[0]), rate, -np.inf)[0], [n - 1])
+    return dataclasses.replace(select_rows(run, rows),
+                               meta={**run.meta, "keep": keep, "keep_rate": rate})
+
+
+def save_run(run: Run, path: str | Path, keep: str = "full", output_rate: float | None = None,
+             impacts: dict | None = None) -> None:
+    """Write ``run`` to ``path``, with the samples ``keep`` keeps (decimated; contact changes
+    always) and the impact table ``impacts`` (columns IMPACT_COLUMNS and "arct", or None).
+    The HDF5 image is built in memory and then written through
     a temporary file in the same folder and a rename, so that a crash or a full disk never
     leaves a partial file under the final name (and HDF5 never sees a failing disk)."""
     import io
 
     import h5py
     from .atomic import write_bytes
+    run = decimated(run, keep, output_rate)
     buffer = io.BytesIO()
     with h5py.File(buffer, "w") as f:
         _write(f, run)
+        if impacts is not None:
+            write_impacts(f, impacts)
     write_bytes(Path(path), buffer.getvalue())
 
 
-def _write(f, run: Run) -> None:
+def write_impacts(f, impacts: dict, resizable: bool = False) -> None:
+    """The impact table's columns as datasets on the dimension "impact" (``resizable``:
+    the streamed file appends to them)."""
+    n = len(impacts["impact_time"])
+    shape = dict(maxshape=(None,), chunks=True) if resizable else {}
+    index = f.create_dataset("impact", data=np.arange(n), **shape)
+    index.make_scale("impact")
+    for name, (units, text) in IMPACT_COLUMNS.items():
+        ds = f.create_dataset(name, data=np.asarray(impacts[name]), **shape)
+        ds.attrs["units"] = units
+        ds.attrs["long_name"] = text
+        ds.dims[0].attach_scale(index)
+    f["impact_impulse"].attrs["arct"] = float(impacts["arct"])
+
+
+def load_impacts(path: str | Path) -> dict | None:
+    """The impact table of a result file (IMPACT_COLUMNS as arrays and "arct"), or None
+    when it has none (formats 1 and 2, or a run saved without one)."""
+    with _open(Path(path)) as f:
+        if "impact_time" not in f:
+            return None
+        out = {name: np.asarray(f[name][()]) for name in IMPACT_COLUMNS}
+        out["arct"] = float(f["impact_impulse"].attrs["arct"])
+        return out
+
+
+def _open(path: Path):
+    """The HDF5 file at ``path`` for reading; a streamed file whose writer was killed is
+    still marked open for writing (SWMR), and opens as a SWMR reader."""
+    import h5py
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:
+        if "already open for write" not in str(exc):
+            raise
+        return h5py.File(path, "r", swmr=True)
+
+
+def _write_attributes(f, run: Run) -> None:
     f.attrs["format"] = FORMAT
     f.attrs["format_version"] = FORMAT_VERSION
     f.attrs["status"] = run.status
     f.attrs["message"] = run.message
     f.attrs["failed_mesh"] = run.failed_mesh or ""
-    for key, value in run.meta.items():
+    _write_meta(f, run.meta)
+    f.attrs["solver"] = json.dumps(run.stats.as_dict(), default=float)
+
+
+def _write_meta(f, meta: dict) -> None:
+    for key, value in meta.items():
         f.attrs[key] = (json.dumps(value) if isinstance(value, (list, dict)) else
                         "" if value is None else _bytes_if_not_utf8(value))
-    f.attrs["solver"] = json.dumps(run.stats.as_dict(), default=float)
+
+
+STREAM_CHUNK = 512      # rows of an HDF5 chunk of a streamed file's series
+
+
+def _write(f, run: Run, resizable: bool = False) -> None:
+    """``run`` into the open file ``f``; ``resizable``: the series on the time and event
+    dimensions can grow (chunked, compressed), for a file written while the run runs."""
+    _write_attributes(f, run)
     dims = {"time": run.t, "joint": _strings(run.joint_names),
             "mesh": _strings(run.mesh_names), "load": _strings(run.load_names),
             "event": np.arange(len(run.event_t))}
+    growing = ("time", "event") if resizable else ()
     scales = {}
     for name, values in dims.items():
-        ds = f.create_dataset(name, data=values)
+        extra = dict(maxshape=(None,), chunks=(STREAM_CHUNK,)) if name in growing else {}
+        ds = f.create_dataset(name, data=values, **extra)
         ds.make_scale(name)
         scales[name] = ds
     f["time"].attrs["units"] = "s"
@@ -105,15 +230,37 @@ def _write(f, run: Run) -> None:
         data = np.asarray(getattr(run, attr))
         if data.ndim != len(dim_names):
             data = data.reshape(tuple(len(dims[d]) for d in dim_names))
-        big = data.size > 4096
+        big = data.size > 4096 or dim_names[0] in growing
+        extra = {}
+        if dim_names[0] in growing:
+            extra = dict(maxshape=(None,) + data.shape[1:],
+                         chunks=(STREAM_CHUNK,) + tuple(max(n, 1) for n in data.shape[1:]))
         # gzip level 1: within 2 % of level 4's size on these float series, 1.5x faster
         ds = f.create_dataset(name, data=data, compression="gzip" if big else None,
-                              compression_opts=1 if big else None, shuffle=big)
+                              compression_opts=1 if big else None, shuffle=big, **extra)
         ds.attrs["units"] = units
         ds.attrs["long_name"] = text
         for axis, dim in enumerate(dim_names):
             ds.dims[axis].attach_scale(scales[dim])
     _write_parameters(f, run.parameters, scales)
+
+
+def _append(f, run: Run, rows) -> None:
+    """Append the samples ``rows`` and every contact change of ``run`` to a resizable file."""
+    for dim, sel, index in (("time", rows, np.asarray(run.t)[rows]),
+                            ("event", slice(None), None)):
+        k = len(run.t[rows]) if dim == "time" else len(run.event_t)
+        if not k:
+            continue
+        start = f[dim].shape[0]
+        f[dim].resize((start + k,))
+        f[dim][start:] = index if index is not None else np.arange(start, start + k)
+        for name, (attr, dim_names, _, _) in _SERIES.items():
+            if dim_names[0] != dim or name == dim:
+                continue
+            ds = f[name]
+            ds.resize((start + k,) + ds.shape[1:])
+            ds[start:] = np.asarray(getattr(run, attr))[sel].reshape((k,) + ds.shape[1:])
 
 
 def _write_parameters(f, p: RunParameters, scales: dict) -> None:
@@ -181,7 +328,7 @@ def load_run(path: str | Path) -> Run:
     if not path.is_file():
         raise ResultFileError(f"{path}: no such file")
     try:
-        f = h5py.File(path, "r")
+        f = _open(path)
     except OSError:
         raise ResultFileError(f"{path}: not an HDF5 file, or truncated") from None
     try:
@@ -202,8 +349,9 @@ def load_run(path: str | Path) -> Run:
                     value = f.attrs[key]
                     value = os.fsdecode(value) if isinstance(value, bytes) else value
                     meta[key] = (json.loads(value) if key in _JSON_META else value)
-                    if key == "speed_rpm":
+                    if key in ("speed_rpm", "keep_rate"):
                         meta[key] = None if value == "" else float(value)
+            meta.setdefault("keep", "full")
             joints = text("joint")
             if version >= 2:
                 parameters = _read_parameters(f, fields["mesh_half_backlash"])
@@ -223,3 +371,96 @@ def load_run(path: str | Path) -> Run:
         raise
     except (KeyError, OSError, ValueError) as exc:
         raise ResultFileError(f"{path}: damaged engine_model result file ({exc})") from None
+
+
+INCOMPLETE = ("incomplete: the run stopped before it finished (killed?); the file holds "
+              "what was written until then")
+
+
+class StreamedRunFile:
+    """A result file (format 3) written while the run runs: ``append`` the Run pieces of
+    simulate's sink in order (the samples ``keep`` keeps, every contact change) and rows of
+    the impact table, then ``finish`` with the last piece (status, message, statistics,
+    meta). Written under its final name as a SWMR file, flushed after every piece: a run
+    killed on the way leaves a readable file (load_run opens it) with status -1 and the
+    message INCOMPLETE; one that raised, with "crashed at t = ...: <error>"."""
+
+    def __init__(self, path: str | Path, keep: str = "full", output_rate: float | None = None,
+                 arct: float = float("nan")):
+        self.path, self.keep, self.arct = Path(path), keep, float(arct)
+        self.rate = check_keep(keep, output_rate)
+        self.f = None
+        self.last_bin = -np.inf
+        self.last = None        # the last sample seen and not written (a 1-sample Run)
+        self.t0 = self.t_last = None
+
+    def __repr__(self) -> str:
+        return f"StreamedRunFile({self.path}, keep={self.keep}, t = {self.t_last})"
+
+    def _start(self, piece: Run) -> None:
+        import h5py
+        empty = select_rows(piece, slice(0, 0))
+        empty = dataclasses_replace(empty, status=-1, message=INCOMPLETE,
+                                    meta={**piece.meta, "keep": self.keep,
+                                          "keep_rate": self.rate},
+                                    **{n: getattr(piece, n)[:0] for n in EVENT_SERIES})
+        self.f = h5py.File(self.path, "w", libver="latest")
+        _write(self.f, empty, resizable=True)
+        write_impacts(self.f, {**{n: np.zeros(0) for n in IMPACT_COLUMNS}, "arct": self.arct},
+                      resizable=True)
+        self.f.swmr_mode = True
+
+    def append(self, piece: Run) -> None:
+        if self.f is None:
+            self._start(piece)
+            self.t0 = float(piece.t[0])
+        n = len(piece.t)
+        if self.keep == "full":
+            rows = np.arange(n)
+        elif self.keep == "metrics":
+            rows = np.arange(min(n, 1) if self.t_last is None else 0)
+        else:
+            rows, self.last_bin = kept_rows(piece.t, self.t0, self.rate, self.last_bin)
+        _append(self.f, piece, rows)
+        if n:
+            self.t_last = float(piece.t[-1])
+            self.last = None if rows.size and rows[-1] == n - 1 else select_rows(
+                piece, slice(n - 1, n))
+        self.f.flush()
+
+    def append_impacts(self, columns: dict) -> None:
+        """Rows of the impact table (IMPACT_COLUMNS; made with the file's ARCT)."""
+        k = len(columns["impact_time"])
+        if not k:
+            return
+        start = self.f["impact"].shape[0]
+        for name in ("impact",) + tuple(IMPACT_COLUMNS):
+            self.f[name].resize((start + k,))
+            self.f[name][start:] = (np.arange(start, start + k) if name == "impact"
+                                    else np.asarray(columns[name]))
+        self.f.flush()
+
+    def finish(self, final: Run) -> None:
+        """The last piece (simulate's returned Run): its samples, the last sample of the run
+        in any case, and its status, message, statistics and meta as the file's."""
+        self.append(final)
+        if self.last is not None:
+            _append(self.f, self.last, np.arange(1))
+        self._close({**final.meta, "keep": self.keep, "keep_rate": self.rate}, final)
+
+    def crashed(self, error: BaseException) -> None:
+        """Close after ``error`` ended the run: status -1, what was written kept."""
+        if self.f is None:
+            return
+        message = f"crashed at t = {self.t_last:.9g} s: {type(error).__name__}: {error}"
+        self._close(None, None, message)
+
+    def _close(self, meta, final: Run | None, message: str = "") -> None:
+        import h5py
+        self.f.close()
+        self.f = None
+        with h5py.File(self.path, "r+") as f:
+            if final is None:
+                f.attrs["message"] = message
+                return
+            _write_attributes(f, dataclasses_replace(final, meta=meta))

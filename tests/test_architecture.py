@@ -29,7 +29,8 @@ LAYERS = [
     ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium"]),
     ("run", ["run", "results", "results_v1", "run_assembly", "simulate", "export"]),
-    ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots"]),
+    ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots", "impact_table",
+                  "streaming"]),
     ("studies", ["sweep", "study", "sweep_plots", "reference_engine"]),
     ("interface", ["viewer", "cli", "__main__"]),
 ]
