@@ -245,22 +245,25 @@ def _write(f, run: Run, resizable: bool = False) -> None:
     _write_parameters(f, run.parameters, scales)
 
 
-def _append(f, run: Run, rows) -> None:
-    """Append the samples ``rows`` and every contact change of ``run`` to a resizable file."""
-    for dim, sel, index in (("time", rows, np.asarray(run.t)[rows]),
-                            ("event", slice(None), None)):
-        k = len(run.t[rows]) if dim == "time" else len(run.event_t)
-        if not k:
-            continue
-        start = f[dim].shape[0]
-        f[dim].resize((start + k,))
-        f[dim][start:] = index if index is not None else np.arange(start, start + k)
-        for name, (attr, dim_names, _, _) in _SERIES.items():
-            if dim_names[0] != dim or name == dim:
-                continue
-            ds = f[name]
-            ds.resize((start + k,) + ds.shape[1:])
-            ds[start:] = np.asarray(getattr(run, attr))[sel].reshape((k,) + ds.shape[1:])
+def _append(f, dim: str, columns: dict) -> None:
+    """Append ``columns`` (dataset name: rows) to the resizable datasets of dimension ``dim``
+    and to its scale (its values in ``columns[dim]``, or the row numbers)."""
+    k = len(next(iter(columns.values())))
+    if not k:
+        return
+    start = f[dim].shape[0]
+    columns.setdefault(dim, np.arange(start, start + k))
+    for name, values in columns.items():
+        ds = f[name]
+        ds.resize((start + k,) + ds.shape[1:])
+        ds[start:] = np.asarray(values).reshape((k,) + ds.shape[1:])
+
+
+def _columns(run: Run, dim: str, rows=slice(None)) -> dict:
+    """The datasets of dimension ``dim`` ("time" or "event") of ``run``'s rows ``rows``."""
+    return {name: np.asarray(getattr(run, attr))[rows]
+            for name, (attr, dims, _, _) in _SERIES.items() if dims[0] == dim} | (
+        {"time": np.asarray(run.t)[rows]} if dim == "time" else {})
 
 
 def _write_parameters(f, p: RunParameters, scales: dict) -> None:
@@ -381,9 +384,11 @@ class StreamedRunFile:
     """A result file (format 3) written while the run runs: ``append`` the Run pieces of
     simulate's sink in order (the samples ``keep`` keeps, every contact change) and rows of
     the impact table, then ``finish`` with the last piece (status, message, statistics,
-    meta). Written under its final name as a SWMR file, flushed after every piece: a run
-    killed on the way leaves a readable file (load_run opens it) with status -1 and the
-    message INCOMPLETE; one that raised, with "crashed at t = ...: <error>"."""
+    meta). Written under its final name as a SWMR file and flushed whenever a series has
+    STREAM_CHUNK new rows (whole HDF5 chunks: a SWMR writer never frees the space of a
+    chunk it rewrites), so a run killed on the way leaves a readable file (load_run opens
+    it) with status -1 and the message INCOMPLETE, holding all but the last < STREAM_CHUNK
+    rows of each series; a run that raised, with "crashed at t = ...: <error>"."""
 
     def __init__(self, path: str | Path, keep: str = "full", output_rate: float | None = None,
                  arct: float = float("nan")):
@@ -391,16 +396,17 @@ class StreamedRunFile:
         self.rate = check_keep(keep, output_rate)
         self.f = None
         self.last_bin = -np.inf
-        self.last = None        # the last sample seen and not written (a 1-sample Run)
+        self.last = None        # the last sample seen and not kept (a 1-sample Run)
         self.t0 = self.t_last = None
+        self.pending = {"time": [], "event": [], "impact": []}   # column dicts not written
 
     def __repr__(self) -> str:
         return f"StreamedRunFile({self.path}, keep={self.keep}, t = {self.t_last})"
 
     def _start(self, piece: Run) -> None:
         import h5py
-        empty = select_rows(piece, slice(0, 0))
-        empty = dataclasses_replace(empty, status=-1, message=INCOMPLETE,
+        empty = dataclasses_replace(select_rows(piece, slice(0, 0)), status=-1,
+                                    message=INCOMPLETE,
                                     meta={**piece.meta, "keep": self.keep,
                                           "keep_rate": self.rate},
                                     **{n: getattr(piece, n)[:0] for n in EVENT_SERIES})
@@ -409,11 +415,26 @@ class StreamedRunFile:
         write_impacts(self.f, {**{n: np.zeros(0) for n in IMPACT_COLUMNS}, "arct": self.arct},
                       resizable=True)
         self.f.swmr_mode = True
+        self.t0 = float(piece.t[0])
+
+    def _queue(self, dim: str, columns: dict, final: bool = False) -> None:
+        """Write the whole STREAM_CHUNKs of the rows of ``dim`` queued so far (all with
+        ``final``)."""
+        queue = self.pending[dim]
+        if columns and len(next(iter(columns.values()))):
+            queue.append(columns)
+        n = sum(len(next(iter(c.values()))) for c in queue)
+        take = n if final else n - n % STREAM_CHUNK
+        if not take:
+            return
+        joined = {name: np.concatenate([c[name] for c in queue]) for name in queue[0]}
+        _append(self.f, dim, {name: v[:take] for name, v in joined.items()})
+        self.pending[dim] = [{name: v[take:] for name, v in joined.items()}] if take < n else []
+        self.f.flush()
 
     def append(self, piece: Run) -> None:
         if self.f is None:
             self._start(piece)
-            self.t0 = float(piece.t[0])
         n = len(piece.t)
         if self.keep == "full":
             rows = np.arange(n)
@@ -421,46 +442,46 @@ class StreamedRunFile:
             rows = np.arange(min(n, 1) if self.t_last is None else 0)
         else:
             rows, self.last_bin = kept_rows(piece.t, self.t0, self.rate, self.last_bin)
-        _append(self.f, piece, rows)
+        self._queue("time", _columns(piece, "time", rows))
+        self._queue("event", _columns(piece, "event"))
         if n:
             self.t_last = float(piece.t[-1])
             self.last = None if rows.size and rows[-1] == n - 1 else select_rows(
                 piece, slice(n - 1, n))
-        self.f.flush()
 
     def append_impacts(self, columns: dict) -> None:
         """Rows of the impact table (IMPACT_COLUMNS; made with the file's ARCT)."""
-        k = len(columns["impact_time"])
-        if not k:
-            return
-        start = self.f["impact"].shape[0]
-        for name in ("impact",) + tuple(IMPACT_COLUMNS):
-            self.f[name].resize((start + k,))
-            self.f[name][start:] = (np.arange(start, start + k) if name == "impact"
-                                    else np.asarray(columns[name]))
-        self.f.flush()
+        self._queue("impact", {name: np.asarray(columns[name]) for name in IMPACT_COLUMNS})
 
     def finish(self, final: Run) -> None:
         """The last piece (simulate's returned Run): its samples, the last sample of the run
         in any case, and its status, message, statistics and meta as the file's."""
         self.append(final)
         if self.last is not None:
-            _append(self.f, self.last, np.arange(1))
-        self._close({**final.meta, "keep": self.keep, "keep_rate": self.rate}, final)
+            self._queue("time", _columns(self.last, "time"))
+        for dim in self.pending:
+            self._queue(dim, {}, final=True)
+        self._close(final)
 
     def crashed(self, error: BaseException) -> None:
-        """Close after ``error`` ended the run: status -1, what was written kept."""
+        """Close after ``error`` ended the run: status -1, what was written kept (and the
+        rows still queued)."""
         if self.f is None:
             return
-        message = f"crashed at t = {self.t_last:.9g} s: {type(error).__name__}: {error}"
-        self._close(None, None, message)
+        try:
+            for dim in self.pending:
+                self._queue(dim, {}, final=True)
+        finally:
+            message = f"crashed at t = {self.t_last:.9g} s: {type(error).__name__}: {error}"
+            self._close(None, message)
 
-    def _close(self, meta, final: Run | None, message: str = "") -> None:
+    def _close(self, final: Run | None, message: str = "") -> None:
         import h5py
         self.f.close()
         self.f = None
         with h5py.File(self.path, "r+") as f:
             if final is None:
                 f.attrs["message"] = message
-                return
-            _write_attributes(f, dataclasses_replace(final, meta=meta))
+            else:
+                _write_attributes(f, dataclasses_replace(
+                    final, meta={**final.meta, "keep": self.keep, "keep_rate": self.rate}))

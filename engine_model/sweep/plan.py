@@ -31,8 +31,9 @@ SOLVER_KEYS = ("rtol", "atol", "method", "max_step", "hysteresis", "step_cap_fra
 MANIFEST_FORMAT = "engine_model.sweep"
 MANIFEST_VERSION = 2
 # version 2: case files carry a checksum of their data and the inputs they were made from;
-# the case id covers every referenced file by name and content
-CASE_FORMAT_VERSION = 2
+# the case id covers every referenced file by name and content; version 3: result format 3
+# (what the file keeps, solver "keep"; its impact table of the window)
+CASE_FORMAT_VERSION = 3
 CI_DEFAULT = 0.05        # --cycles auto: interval half width / mean to reach
 MAX_CYCLES_DEFAULT = 30  # --cycles auto: measured cycles at most
 ENGINE_CYCLE = 4 * math.pi   # rad of the drive joint: one four-stroke cycle, 2 crank turns
@@ -196,10 +197,12 @@ def model_files(model) -> tuple[tuple[str, str, str], ...]:
 def solver_settings(solver: dict | None) -> dict:
     """Every SolverSettings field with its value (defaults filled in), JSON-ready."""
     from ..integrate import SolverSettings
+    from ..results import KEEPS
     from ..simulate import BACKENDS, RECORDS, resolve_backend
     solver = dict(solver or {})
     backend = solver.pop("backend", "auto")
     record = solver.pop("record", "window")
+    keep = solver.pop("keep", "decimated")      # what a case file keeps (results.KEEPS)
     unknown = sorted(set(solver) - set(SOLVER_KEYS))
     if unknown:
         raise SweepError(f"unknown solver setting(s) {', '.join(unknown)}; valid: "
@@ -208,6 +211,8 @@ def solver_settings(solver: dict | None) -> dict:
         raise SweepError(f"unknown backend '{backend}'; choose one of {', '.join(BACKENDS)}")
     if record not in RECORDS:
         raise SweepError(f"unknown record '{record}'; choose one of {', '.join(RECORDS)}")
+    if keep not in KEEPS:
+        raise SweepError(f"unknown keep '{keep}'; choose one of {', '.join(KEEPS)}")
     settings = SolverSettings(**solver)
     settings.check()
     out = {k: v for k, v in dataclasses.asdict(settings).items() if k in SOLVER_KEYS}
@@ -215,6 +220,7 @@ def solver_settings(solver: dict | None) -> dict:
     # case id names the one that ran
     out["backend"] = resolve_backend(backend, settings.method)
     out["record"] = record
+    out["keep"] = keep
     return out
 
 

@@ -64,6 +64,21 @@ def cycle_statistics(per_cycle: dict | None, meshes) -> dict:
     return row
 
 
+def file_metrics(path: Path, run, settings: dict, window, cycles) -> dict | None:
+    """The case metrics with ``settings`` from the case file at ``path`` (``run``, loaded):
+    from its impact table if made with settings' ARCT, from every sample if it keeps them,
+    else None."""
+    from ..impact_table import table_metrics
+    from ..results import load_impacts
+    table = load_impacts(path)
+    if table is not None and table["arct"] == float(settings["arct"]):
+        return table_metrics(table, run.mesh_names, run.parameters.contact_kind, settings,
+                             window, cycles)
+    if run.meta.get("keep", "full") != "full":
+        return None
+    return case_metrics(run, settings, window, cycles)
+
+
 class Store:
     """DIR of one sweep plan, locked for this process while it is open."""
 
@@ -147,7 +162,9 @@ class Store:
 
     def row_from_file(self, case: Case, path: Path, meta: dict) -> dict:
         """The row of a stored case: its stored metrics when they were made with this sweep's
-        settings, else computed again from the stored Run (which also checks that it loads)."""
+        settings, else computed again from what the file keeps (which also checks that it
+        loads): its impact table when it was made with this ARCT (other v_min, f_min), else
+        its Run if it keeps every sample; None (computed again) otherwise."""
         from ..results import load_run
         row = self._base_row(case)
         row.update(attempts=int(meta.get("attempt", 1)),
@@ -163,8 +180,10 @@ class Store:
             if self.plan.timing.get("cycles") == "auto":
                 return None     # its file keeps the last cycle only: computed again
             cycles = self.plan.timing.get("cycles")
-            stored = case_metrics(run, settings, case.window,
+            stored = file_metrics(path, run, settings, case.window,
                                   cycles if isinstance(cycles, float) else None)
+            if stored is None:
+                return None
         if "error" in stored:
             row.update(status="error", message=stored["error"])
             return row

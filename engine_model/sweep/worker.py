@@ -190,6 +190,7 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
             wall += startup
             record["startup_time"] = startup
         options = dict(job["solver"])
+        keep = options.pop("keep", "full")
         if limit is not None:   # what is left of the case's time after reading the model
             options["time_limit"] = max(limit - (time.perf_counter() - wall), 1e-3)
         auto = job.get("auto")
@@ -211,15 +212,19 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
                          inputs=dict(model=[job["model_file"], job["model_real"],
                                             job["model_sha256"]],
                                      files=[list(f) for f in job["files"]]))
+        table = None
         if run.status == 0 and job.get("metrics") is not None:
-            case_meta["metrics"] = (per_cycle if per_cycle is not None else case_metrics(
-                run, job["metrics"], job["window"], job.get("cycles")))
+            window = (case_window(run, job["window"]) if per_cycle is not None
+                      else job["window"])
+            table, metrics = case_metrics(run, job["metrics"], window, job.get("cycles"),
+                                          with_table=True)
+            case_meta["metrics"] = per_cycle if per_cycle is not None else metrics
         run = dataclasses.replace(run, meta={**run.meta, "sweep_case": case_meta})
         # as the file stores it (JSON): the driver need not open the file to read it back
         record["case_meta"] = json.loads(json.dumps(case_meta))
         with tempfile.TemporaryDirectory(prefix="engine-model-case-") as tmp:
             path = Path(tmp) / "case.h5"
-            save_run(run, path)
+            save_run(run, path, keep=keep, impacts=table)
             seal(path)
             data = path.read_bytes()
         record.update(status="ok" if run.status == 0 else "failed",
@@ -234,30 +239,27 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
     return record
 
 
-def cycle_windows(window, cycles) -> list[tuple[float, float]]:
-    """The measured window cut into ``cycles`` equal engine cycles (one when None: a t_end
-    sweep's window counts as one cycle)."""
-    t0, t1 = float(window[0]), float(window[1])
-    n = max(int(round(cycles)), 1) if cycles else 1
-    edges = np.linspace(t0, t1, n + 1)
-    edges[-1] = t1
-    return list(zip(edges[:-1].tolist(), edges[1:].tolist()))
+def case_window(run, window) -> tuple[float, float]:
+    """The part of ``window`` (s) that ``run`` covers (the last block of a cycles="auto"
+    case)."""
+    return max(float(window[0]), float(run.t[0])), min(float(window[1]), float(run.t[-1]))
 
 
-def case_metrics(run, settings: dict, window, cycles=None) -> dict:
+def case_metrics(run, settings: dict, window, cycles=None, with_table: bool = False):
     """The impact impulse (N s) and counted impacts of every mesh over the case's window, and
     the impulse of every mesh (and the total) per measured cycle (``per_cycle``), with the
-    settings (arct, v_min, f_min) that made them; or the error that stopped them."""
-    from ..rattle import impact_impulse
+    settings (arct, v_min, f_min) that made them; or the error that stopped them. All from
+    the impact table of the window (engine_model.impact_table), which ``with_table``
+    returns too (None after an error), as (table, metrics)."""
+    from ..impact_table import impact_table, table_metrics
+    table = None
     try:
-        result = impact_impulse(run, window=tuple(window), **settings)
-        parts = [impact_impulse(run, window=w, **settings).values
-                 for w in cycle_windows(window, cycles)]
+        table = impact_table(run, float(settings["arct"]), window=tuple(window))
+        metrics = table_metrics(table, run.mesh_names, run.parameters.contact_kind, settings,
+                                window, cycles)
     except EngineModelError as exc:
-        return dict(settings=dict(settings), error="metrics: " + one_line(exc))
-    return dict(settings=dict(settings), impulse={k: float(v) for k, v in result.values.items()},
-                counts={k: int(v) for k, v in result.counts.items()},
-                per_cycle={k: [float(p[k]) for p in parts] for k in result.values})
+        table, metrics = None, dict(settings=dict(settings), error="metrics: " + one_line(exc))
+    return (table, metrics) if with_table else metrics
 
 
 def simulate_auto(model, job: dict, options: dict, simulate):
