@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rattle import impacts
+from .rattle import F_MIN_DEFAULT, V_MIN_DEFAULT, impacts
 from .results import IMPACT_COLUMNS
 from .run import Run
 
@@ -55,17 +55,31 @@ def cycle_windows(window, cycles) -> list[tuple[float, float]]:
     return list(zip(edges[:-1].tolist(), edges[1:].tolist()))
 
 
+def counted(table: dict, window, v_min: float, f_min: float) -> np.ndarray:
+    """Mask of the table's impacts in ``window`` [t0, t1) that count (v >= v_min, peak >=
+    f_min)."""
+    t = table["impact_time"]
+    return ((t >= window[0]) & (t < window[1]) & (table["impact_velocity"] >= v_min)
+            & (table["impact_peak_force"] >= f_min))
+
+
+def counted_impacts(table: dict, element: int, window, settings: dict) -> np.ndarray:
+    """Times (s) of the counted impacts of element index ``element`` in ``window``
+    (settings v_min, f_min; rattle's defaults where absent)."""
+    sel = counted(table, window, settings.get("v_min", V_MIN_DEFAULT),
+                  settings.get("f_min", F_MIN_DEFAULT)) & (table["impact_mesh"] == element)
+    return table["impact_time"][sel]
+
+
 def window_impulse(table: dict, mesh_names, kinds, window, v_min: float,
                    f_min: float) -> tuple[dict, dict]:
     """Impact impulse (N s) and counted impacts per element and "total" (over the tooth
     meshes, ``kinds`` == "tooth") over ``window`` [t0, t1), as rattle.impact_impulse gives
     them from the run the table was made of."""
-    t = table["impact_time"]
-    counted = ((t >= window[0]) & (t < window[1]) & (table["impact_velocity"] >= v_min)
-               & (table["impact_peak_force"] >= f_min))
+    mask = counted(table, window, v_min, f_min)
     values, counts = {}, {}
     for j, name in enumerate(mesh_names):
-        sel = counted & (table["impact_mesh"] == j)
+        sel = mask & (table["impact_mesh"] == j)
         values[name] = float(np.sum(table["impact_impulse"][sel]))
         counts[name] = int(np.sum(sel))
     teeth = [n for n, kind in zip(mesh_names, kinds) if kind == "tooth"]

@@ -99,6 +99,21 @@ class StreamedRun:
     stats: dict = field(repr=False)
     metrics: dict = field(repr=False)
 
+    def summary(self) -> str:
+        m, s = self.metrics, self.stats
+        w0, w1 = m["window"]
+        lines = [f"status: {'ok' if self.status == 0 else 'FAILED'}: {self.message}",
+                 f"{s['nsteps']} steps, {s['contact_changes']} contact changes in "
+                 f"{s['wall_time']:.3f} s wall",
+                 f"impact impulse over {w0:.6g} .. {w1:.6g} s (ARCT = "
+                 f"{m['settings']['arct'] * 1e3:g} ms, v_min = {m['settings']['v_min']:g} m/s, "
+                 f"f_min = {m['settings']['f_min']:g} N):",
+                 f"{'mesh':<16}{'impulse (N s)':>16}{'impacts':>9}"]
+        for name, value in m["impulse"].items():
+            lines.append(f"{name:<16}{value:>16.6g}{m['counts'][name]:>9d}")
+        lines.append(f"energy balance error: {m['energy']['balance_error_max']:.3g} J at most")
+        return "\n".join(lines)
+
     def __repr__(self) -> str:
         total = self.metrics.get("impulse", {}).get("total", float("nan"))
         return (f"StreamedRun({self.path}, status {self.status}: {self.message}; total impact "

@@ -160,8 +160,9 @@ def plot_case_forces(directory: Path, ok, meshes, cases, path: Path, note: str =
                      settings: dict | None = None) -> Path:
     """Mesh forces of two cases overlaid over their analysis windows, from the dense output
     (default: the lowest and the highest total impact impulse)."""
+    from .impact_table import counted_impacts
     from .rattle import impacts, mesh_dense
-    from .results import load_run
+    from .results import load_impacts, load_run
     plt = pyplot()
     if cases is None:
         chosen = [ok.loc[ok["impulse_total"].idxmin()], ok.loc[ok["impulse_total"].idxmax()]]
@@ -184,12 +185,19 @@ def plot_case_forces(directory: Path, ok, meshes, cases, path: Path, note: str =
         w0, w1 = max(float(row["window_start"]), float(run.t[0])), float(row["window_end"])
         t = np.linspace(w0, w1, 20001)
         label = f"{tag}: {_case_label(row, phase_cols)} ({row['impulse_total']:.4g} N s)"
+        full = run.meta.get("keep", "full") == "full"
+        table = None if full else load_impacts(directory / row["file"])
         for ax, mesh in zip(axes[:, 0], meshes):
-            f = mesh_dense(run, mesh).force_at(t)
+            if full:
+                f = mesh_dense(run, mesh).force_at(t)
+                hits = impacts(run, mesh, window=(w0, w1), **metrics)
+                ticks = hits.t[hits.counted]
+            else:   # a decimated case file: its force samples, the impacts of its table
+                inside = (run.t >= w0) & (run.t <= w1)
+                t, f = run.t[inside], run.mesh_force(mesh)[inside]
+                ticks = counted_impacts(table, run.element_index(mesh), (w0, w1), metrics)
             ax.plot(t, f, lw=0.8, color=color, label=label, alpha=0.85)
-            hits = impacts(run, mesh, window=(w0, w1), **metrics)
-            ax.plot(hits.t[hits.counted], np.zeros(int(hits.counted.sum())), "|", color=color,
-                    ms=10)
+            ax.plot(ticks, np.zeros(len(ticks)), "|", color=color, ms=10)
     for ax, mesh in zip(axes[:, 0], meshes):
         ax.set_ylabel(f"{mesh} force (N)")
         ax.grid(alpha=0.3)

@@ -43,9 +43,14 @@ from .analysis import drive_joint, export, model_option, orders, run_model
               help="Keep at most this many samples per second (contact changes always kept).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
               help="Result file (HDF5).")
+@click.option("--keep", type=click.Choice(["full", "decimated", "metrics"]), default=None,
+              help="Write OUTPUT while the run runs, in bounded memory, keeping every sample "
+              "(full), --output-rate (default 2000) samples per second (decimated) or the "
+              "first and last (metrics); with the contact changes, the impacts and the "
+              "metrics in any case [default: the run kept in memory, written at its end].")
 @_allow
 def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, atol, method,
-             max_step, backend, output_rate, output, allow_outside) -> None:
+             max_step, backend, output_rate, output, keep, allow_outside) -> None:
     """Simulate MODEL and write the run to OUTPUT (HDF5)."""
     from ..atomic import check_writable
     from ..results import save_run
@@ -54,6 +59,16 @@ def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, ato
     check_writable(Path(output))         # a run that cannot be saved is not computed
     if t_end is None and cycles is None:
         t_end = 0.1
+    if keep is not None:
+        from ..streaming import simulate_to_file
+        streamed = simulate_to_file(train, output, keep=keep, output_rate=output_rate,
+                                    t_end=t_end, speed_rpm=speed_rpm, cycles=cycles,
+                                    settle=settle, initial=initial, record=record, rtol=rtol,
+                                    atol=atol, method=method, max_step=max_step,
+                                    backend=backend)
+        click.echo(streamed.summary())
+        click.echo(f"wrote {click.format_filename(output)}")
+        return
     run = run_simulation(train, t_end=t_end, speed_rpm=speed_rpm, cycles=cycles, settle=settle,
                          initial=initial, record=record, rtol=rtol, atol=atol, method=method,
                          max_step=max_step, backend=backend, output_rate=output_rate)

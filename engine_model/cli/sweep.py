@@ -14,6 +14,13 @@ from .base import arct_option as _arct
 from .base import f_min_option as _f_min
 from .base import v_min_option as _v_min
 
+keep_option = click.option(
+    "--keep", type=click.Choice(["decimated", "full", "metrics"]), default=None,
+    help="Samples case files keep: 2000 per second (decimated), every one (full), or the "
+         "first and last (metrics); always the contact changes, the impacts and the metrics "
+         "[default: decimated].")
+
+
 @click.command("sweep")
 @click.argument("model", type=click.Path(dir_okay=False))
 @click.option("--phase", "phases", multiple=True, metavar="LOAD=START:STOP:STEP",
@@ -62,13 +69,14 @@ from .base import v_min_option as _v_min
 @click.option("--record", type=click.Choice(["window", "all"]), default=None,
               help="What case files keep: the measured window, or also the settling part "
                    "[default: window].")
+@keep_option
 @click.option("--progress/--no-progress", default=None,
               help="Progress bar on stderr [default: when stderr is a terminal].")
 @click.option("--allow-outside", is_flag=True,
               help="Let the model reference files outside its folder tree.")
 def sweep(model, phases, speed, t_end, varies, samples, seed, cycles, ci, max_cycles, settle,
           window, out, workers, scheduler, case_timeout, max_retries, retry_failed, arct,
-          v_min, f_min, rtol, atol, method, max_step, backend, record, progress,
+          v_min, f_min, rtol, atol, method, max_step, backend, record, keep, progress,
           allow_outside) -> None:
     """Simulate MODEL over a grid of load phases (and engine speeds) into OUT, and summarise
     the impact impulse of each case (OUT/summary.parquet, .csv). Re-running resumes."""
@@ -81,7 +89,7 @@ def sweep(model, phases, speed, t_end, varies, samples, seed, cycles, ci, max_cy
     vary = vary_option(varies)
     solver = {k: v for k, v in dict(rtol=rtol, atol=atol, method=method,
                                    max_step=max_step, backend=backend,
-                                   record=record).items() if v is not None}
+                                   record=record, keep=keep).items() if v is not None}
     started = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SweepWarning)     # said below, as an error
@@ -215,11 +223,12 @@ def study() -> None:
               help="Stepping loop [default: auto: compiled when numba is installed].")
 @click.option("--record", type=click.Choice(["window", "all"]), default=None,
               help="What case files keep [default: window: the measured cycles].")
+@keep_option
 @click.option("--rtol", type=float, default=None)
 @click.option("--progress/--no-progress", default=None)
 @click.option("--allow-outside", is_flag=True)
 def fip_phasing(model, speeds, phases, load, cycles, ci, max_cycles, varies, samples, seed,
-                settle, out, workers, scheduler, backend, record, rtol, progress,
+                settle, out, workers, scheduler, backend, record, keep, rtol, progress,
                 allow_outside) -> None:
     """Speeds x FIP phases of MODEL, rated by total impact impulse: summary, charts
     (per speed, summed and normalised over speeds, heat map) and a verdict with the 95 %
@@ -228,7 +237,7 @@ def fip_phasing(model, speeds, phases, load, cycles, ci, max_cycles, varies, sam
     from ..study import fip_phasing as run_study
     from ..sweep import parse_values
     from ..sweep.plan import parse_cycles
-    solver = {k: v for k, v in dict(backend=backend, record=record,
+    solver = {k: v for k, v in dict(backend=backend, record=record, keep=keep,
                                     rtol=rtol).items() if v is not None}
     started = time.perf_counter()
     result = run_study(model, parse_values(speeds, "--speeds"), parse_values(phases, "--phases"),
