@@ -22,7 +22,7 @@ from .results import EVENT_SERIES, TIME_SERIES, StreamedRunFile
 from .run import Run
 from .simulate import simulate
 
-CHUNK_ROWS = 4096     # samples per chunk: about 3.5 MB of the reference engine's Run piece
+CHUNK_ROWS = 1024     # samples per chunk: the reference engine ran in 44 MB, 92 MB with 4096
 
 
 def join_runs(a: Run, b: Run) -> Run:

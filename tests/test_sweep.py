@@ -28,6 +28,7 @@ from conftest import ROOT, URDF
 IDLER = URDF / "idler_6dof.urdf"
 PHASES = [0.0, 20.0, 40.0]
 SHORT = dict(t_end=0.03, window=(0.005, 0.03))   # impacts of the start-up in the window
+FULL = {"keep": "full"}     # case files with every sample: the tests compare them with runs
 
 
 def impulse_columns(df):
@@ -49,7 +50,7 @@ def trace_lines(path: Path) -> list[list[str]]:
 def local_sweep(tmp_path_factory):
     """Three phases of the idler run in two local worker processes."""
     out = tmp_path_factory.mktemp("local") / "sweep"
-    df = sweep(IDLER, phases={"T1": PHASES}, out=out, workers=2, **SHORT)
+    df = sweep(IDLER, phases={"T1": PHASES}, out=out, workers=2, solver=FULL, **SHORT)
     return out, df
 
 
@@ -166,7 +167,7 @@ def test_resuming_with_other_metric_settings_recomputes_them_from_the_files(loca
     shutil.copytree(src, out)
     before = {p.name: sha(p) for p in (out / "cases").glob("*.h5")}
     df = sweep(IDLER, phases={"T1": PHASES}, out=out, workers=1, arct=1e-4, v_min=0.05,
-               **SHORT)
+               solver=FULL, **SHORT)
     assert {p.name: sha(p) for p in (out / "cases").glob("*.h5")} == before   # no re-run
     assert list(df["case_id"]) == list(first["case_id"])
     for _, row in df.iterrows():
@@ -186,7 +187,7 @@ def test_dask_cluster_gives_the_same_summary(local_sweep, tmp_path):
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         df = sweep(IDLER, phases={"T1": PHASES}, out=tmp_path / "dask",
-                   scheduler=cluster.scheduler_address, **SHORT)
+                   scheduler=cluster.scheduler_address, solver=FULL, **SHORT)
     assert list(df["case_id"]) == list(local["case_id"])
     for col in impulse_columns(df):     # bitwise (NaN where a statistic needs 2 cycles)
         assert np.array_equal(df[col].to_numpy(), local[col].to_numpy(), equal_nan=True), col
@@ -356,7 +357,8 @@ def test_sweep_command_resumes_and_plots(local_sweep, tmp_path):
     before = {p.name: sha(p) for p in (out / "cases").glob("*.h5")}
     result = CliRunner().invoke(main, ["sweep", str(IDLER), "--phase", "T1=0:40:20",
                                            "--t-end", "0.03", "--window", "0.005:0.03",
-                                           "-o", str(out), "--workers", "2"])
+                                           "--keep", "full", "-o", str(out), "--workers",
+                                           "2"])
     assert result.exit_code == 0, result.output
     assert "ARCT = 0.2 ms, v_min = 0.01 m/s, f_min = 10 N, window 0.005 .. 0.03 s" in result.output
     assert {p.name: sha(p) for p in (out / "cases").glob("*.h5")} == before

@@ -1,0 +1,198 @@
+"""Small case files (issue 18): a sweep's case file keeps by default a decimated trajectory,
+every contact change, the impact table of its window and its metrics; the summary is
+recomputed from those files bit for bit, and ``keep="full"`` still keeps every sample."""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import engine_model as em
+from engine_model.impact_table import table_metrics
+from engine_model.rattle import impact_impulse
+from engine_model.results import DECIMATED_RATE, load_impacts, save_run
+from engine_model.sweep import SweepError, read_summary, sweep
+
+from conftest import URDF
+
+IDLER = URDF / "idler_6dof.urdf"
+SHORT = dict(t_end=0.03, window=(0.005, 0.03))   # impacts of the start-up in the window
+PHASES = {"T1": [0.0, 20.0]}
+METRIC_COLUMNS = ("impulse_mesh1", "impulse_mesh2", "impulse_total", "impacts_mesh1",
+                  "impacts_mesh2", "impulse_total_cycles", "impulse_total_mean", "cycles")
+
+
+def sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def settings_of(df) -> dict:
+    m = df.attrs["engine_model.sweep"]["metrics"]
+    return {k: m[k] for k in ("arct", "v_min", "f_min")}
+
+
+def recomputed_row(out: Path, row, settings: dict, cycles=None) -> dict:
+    """The summary's metric columns of one case from its (small) file alone."""
+    from engine_model.sweep.store import cycle_statistics
+    run = em.load_run(out / row["file"])
+    table = load_impacts(out / row["file"])
+    m = table_metrics(table, run.mesh_names, run.parameters.contact_kind, settings,
+                      (row["window_start"], row["window_end"]), cycles)
+    values = {f"impulse_{k}": v for k, v in m["impulse"].items()}
+    values.update({f"impacts_{k}": v for k, v in m["counts"].items() if k != "total"})
+    values.update(cycle_statistics(m["per_cycle"], run.mesh_names))
+    return values
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    out = tmp_path_factory.mktemp("small") / "sweep"
+    return out, sweep(IDLER, phases=PHASES, out=out, workers=1, **SHORT)
+
+
+def test_case_files_are_decimated_and_reproduce_the_summary_bit_for_bit(small):
+    out, df = small
+    assert (df["status"] == "ok").all() and df["impulse_total"].max() > 0
+    for _, row in df.iterrows():
+        run = em.load_run(out / row["file"])
+        assert run.meta["keep"] == "decimated" and run.meta["keep_rate"] == DECIMATED_RATE
+        # at most one sample per 1/rate from the first kept one, and the last
+        assert len(run.t) <= DECIMATED_RATE * (run.t[-1] - run.t[0]) + 2
+        again = recomputed_row(out, row, settings_of(df))
+        for column, value in again.items():
+            expected = row[column]
+            assert value == expected or (value != value and expected != expected), column
+
+
+def test_the_summary_equals_the_rating_of_every_sample(small):
+    """The stored impulses are impact_impulse's on a run that kept every sample (the same
+    impacts, the same samples: equal bit for bit)."""
+    out, df = small
+    for _, row in df.iterrows():
+        model = em.load_model(IDLER).with_load_phase("T1", row["phase_T1"])
+        full = em.simulate(model, SHORT["t_end"])
+        expected = impact_impulse(full, window=SHORT["window"])
+        assert row["impulse_total"] == expected["total"]
+        assert row["impacts_mesh2"] == expected.counts["mesh2"]
+
+
+def test_other_v_min_and_f_min_are_rated_from_the_impact_table(small, tmp_path):
+    """A resumed sweep with other v_min and f_min (same ARCT) re-rates the decimated files
+    from their impact tables: no case runs again, and the values are impact_impulse's on a
+    run with every sample."""
+    import shutil
+    src, first = small
+    out = tmp_path / "copy"
+    shutil.copytree(src, out)
+    before = {p.name: sha(p) for p in (out / "cases").glob("*.h5")}
+    df = sweep(IDLER, phases=PHASES, out=out, workers=1, v_min=0.3, f_min=200.0, **SHORT)
+    assert {p.name: sha(p) for p in (out / "cases").glob("*.h5")} == before
+    changed = False
+    for _, row in df.iterrows():
+        model = em.load_model(IDLER).with_load_phase("T1", row["phase_T1"])
+        expected = impact_impulse(em.simulate(model, SHORT["t_end"]), v_min=0.3, f_min=200.0,
+                                  window=SHORT["window"])
+        assert row["impulse_total"] == expected["total"]
+        assert row["impacts_mesh1"] == expected.counts["mesh1"]
+        changed |= row["impulse_total"] != first.set_index("case_id").loc[
+            row["case_id"], "impulse_total"]
+    assert changed                 # the test can tell the settings apart
+
+
+def test_another_arct_runs_the_decimated_cases_again(small, tmp_path):
+    """ARCT shapes every impulse: a decimated file cannot give another, so the case runs again
+    (its file is replaced) and is rated as impact_impulse rates a full run."""
+    import shutil
+    src, _ = small
+    out = tmp_path / "copy"
+    shutil.copytree(src, out)
+    before = {p.name: sha(p) for p in (out / "cases").glob("*.h5")}
+    df = sweep(IDLER, phases=PHASES, out=out, workers=1, arct=1e-4, **SHORT)
+    after = {p.name: sha(p) for p in (out / "cases").glob("*.h5")}
+    assert set(after) == set(before) and all(after[k] != before[k] for k in before)
+    for _, row in df.iterrows():
+        model = em.load_model(IDLER).with_load_phase("T1", row["phase_T1"])
+        expected = impact_impulse(em.simulate(model, SHORT["t_end"]), arct=1e-4,
+                                  window=SHORT["window"])
+        assert row["impulse_total"] == expected["total"]
+        assert load_impacts(out / row["file"])["arct"] == 1e-4
+
+
+def test_keep_full_keeps_every_sample_and_the_same_summary(small, tmp_path):
+    out_small, small_df = small
+    out = tmp_path / "full"
+    df = sweep(IDLER, phases=PHASES, out=out, workers=1, solver={"keep": "full"}, **SHORT)
+    assert not set(df["case_id"]) & set(small_df["case_id"])     # other files, other ids
+    for column in METRIC_COLUMNS:
+        assert list(df[column]) == list(small_df[column]), column
+    for _, row in df.iterrows():
+        kept = em.load_run(out / row["file"])
+        model = em.load_model(IDLER).with_load_phase("T1", row["phase_T1"])
+        full = em.simulate(model, SHORT["t_end"])
+        assert kept.meta["keep"] == "full"
+        np.testing.assert_array_equal(kept.t, full.t[full.t >= kept.t[0]])
+        assert impact_impulse(kept, window=SHORT["window"])["total"] == row["impulse_total"]
+        small_file = out_small / small_df.set_index("case_id").iloc[0]["file"]
+        assert (out / row["file"]).stat().st_size > small_file.stat().st_size
+
+
+def test_per_cycle_impulses_come_back_from_the_small_files(tree, tmp_path):
+    """Two measured engine cycles: the per-cycle values and their statistics recomputed from
+    the files equal the summary's bit for bit, and each cycle's value is impact_impulse's over
+    that cycle within 64 eps (the cycle's impacts are integrated with the window's rows;
+    BLAS may order a row's 7-term Gauss sum otherwise for another row count, 12 eps of
+    the impulse at most, see tests/test_streaming.py)."""
+    model = tree.variant(
+        "gear_pair_backlash.urdf", "pair_drive.urdf",
+        ('<em:load name="T2" joint="gear2_rot" torque="26.72"/>',
+         '<em:drive joint="gear2_rot" speed="62.831"/>'))
+    out = tmp_path / "cycles"
+    df = sweep(model, phases={"T1": [0.0, 90.0]}, speeds=[1200.0], cycles=2, settle=0.1,
+               out=out, workers=1)
+    assert (df["cycles"] == 2).all()
+    rated = False
+    for _, row in df.iterrows():
+        again = recomputed_row(out, row, settings_of(df), cycles=2.0)
+        for column, value in again.items():
+            expected = row[column]
+            assert value == expected or (value != value and expected != expected), column
+        full = em.simulate(em.load_model(model).with_load_phase("T1", row["phase_T1"]),
+                           speed_rpm=1200.0, cycles=2, settle=0.1)
+        t0, t1 = row["window_start"], row["window_end"]
+        edges = np.linspace(t0, t1, 3)
+        for k, value in enumerate(row["impulse_total_cycles"].split(";")):
+            direct = impact_impulse(full, window=(edges[k], edges[k + 1]))["total"]
+            assert float(value) == pytest.approx(direct, rel=64 * np.finfo(float).eps, abs=0)
+            rated |= direct > 0
+    assert rated
+
+
+def test_a_bad_keep_is_refused(tmp_path):
+    from engine_model.cli import main
+    with pytest.raises(SweepError, match=r"^unknown keep 'some'; choose one of full, "
+                                         r"decimated, metrics$"):
+        sweep(IDLER, phases=PHASES, out=tmp_path / "x", solver={"keep": "some"}, **SHORT)
+    result = CliRunner().invoke(main, ["sweep", str(IDLER), "--phase", "T1=0", "--t-end",
+                                       "0.03", "--keep", "some", "-o", str(tmp_path / "y")])
+    assert result.exit_code == 2 and "'some' is not one of 'decimated', 'full', 'metrics'" \
+        in result.output
+    assert not (tmp_path / "x" / "cases").exists() or not any((tmp_path / "x" / "cases")
+                                                              .iterdir())
+
+
+def test_a_metrics_only_record_keeps_the_ends_the_changes_and_the_impacts(tmp_path):
+    run = em.simulate(em.load_model(IDLER), SHORT["t_end"])
+    from engine_model.impact_table import impact_table
+    table = impact_table(run, 0.2e-3)
+    save_run(run, tmp_path / "m.h5", keep="metrics", impacts=table)
+    back = em.load_run(tmp_path / "m.h5")
+    assert back.meta["keep"] == "metrics"
+    np.testing.assert_array_equal(back.t, run.t[[0, -1]])
+    np.testing.assert_array_equal(back.velocities, run.velocities[[0, -1]])
+    np.testing.assert_array_equal(back.event_velocity, run.event_velocity)
+    again = load_impacts(tmp_path / "m.h5")
+    for name, values in table.items():
+        np.testing.assert_array_equal(again[name], values)
