@@ -252,7 +252,8 @@ def test_damaged_or_overwritten_case_files_are_computed_again(tmp_path, monkeypa
     an overwritten dataset (mesh_force scaled by 2, written in place by h5py), one stays.
     The resumed sweep recomputes exactly the two, and its summary equals the first one."""
     out = tmp_path / "sweep"
-    timing = dict(t_end=0.3, window=(0.15, 0.3))      # case files of about 1 MB
+    timing = dict(t_end=0.3, window=(0.15, 0.3),      # case files of about 1 MB
+                  solver={"keep": "full"})
     first = sweep(IDLER, phases={"T1": [0.0, 20.0, 40.0]}, out=out, workers=1, **timing)
     files = [out / f for f in first["file"]]
     damaged, overwritten, intact = files
