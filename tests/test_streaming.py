@@ -193,3 +193,19 @@ def test_bad_streaming_input_is_refused_before_any_file(idler, tmp_path):
                                                   r"must be 'all'$"):
         simulate_to_file(idler, path, t_end=0.01, record="window", window=(0.005, 0.01))
     assert not path.exists() and not list(tmp_path.iterdir())
+
+
+def test_the_simulate_command_streams_with_keep(tmp_path):
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    out = tmp_path / "run.h5"
+    result = CliRunner().invoke(main, ["simulate", str(IDLER), "--t-end", str(T_END),
+                                       "--keep", "decimated", "--output-rate", "1000",
+                                       "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    run = em.load_run(out)
+    assert (run.meta["keep"], run.meta["keep_rate"], run.status) == ("decimated", 1000.0, 0)
+    assert len(run.t) <= 1000 * T_END + 2
+    total = impact_impulse(reference(em.load_model(IDLER), "auto"))["total"]
+    assert f"{'total':<16}{total:>16.6g}" in result.output
+    assert result.output.endswith(f"wrote {out}\n")
