@@ -12,6 +12,7 @@ import warnings
 import click
 
 from .base import ErrorLineGroup, warning_line
+from .countermeasures import COMMANDS as STUDY_COMMANDS
 from .model import COMMANDS as MODEL_COMMANDS
 from .play import play
 from .run import COMMANDS as RUN_COMMANDS
@@ -26,7 +27,7 @@ def main(debug: bool) -> None:
     warnings.showwarning = warning_line
 
 
-for _command in (*MODEL_COMMANDS, *RUN_COMMANDS, *SWEEP_COMMANDS, play):
+for _command in (*MODEL_COMMANDS, *RUN_COMMANDS, *SWEEP_COMMANDS, *STUDY_COMMANDS, play):
     main.add_command(_command)
 
 __all__ = ["main"]
