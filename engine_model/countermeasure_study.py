@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .countermeasure_report import write_outputs
-from .countermeasures import TITLES, VARIANTS, PendingVariant, prepare
+from .countermeasures import TITLES, VARIANTS, PendingVariant, pending_reason, prepare
 from .errors import EngineModelError
 from .losses import KINDS, dissipation_by_kind
 
@@ -127,6 +127,10 @@ def countermeasure_study(spec, speeds, *, out, variants=None, cycles="auto", set
         raise EngineModelError(f"unknown variant '{bad[0]}'; choose from {', '.join(VARIANTS)}")
     if "baseline" not in chosen:
         chosen.insert(0, "baseline")         # every remedy is rated against it
+    early = {v: pending_reason(v) for v in chosen if named and pending_reason(v)}
+    if early:                       # before anything is written
+        name = next(iter(early))
+        raise PendingVariant(f"variant '{name}': {early[name]}")
     out = Path(out)
     built = prepare(spec, out, chosen)
     pending = {v.name: v.pending for v in built if v.pending}

@@ -13,6 +13,7 @@ engine's file always had (docs/timing-train.md).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from pathlib import Path
@@ -24,6 +25,7 @@ from scipy.interpolate import CubicSpline
 from engine_model.loader import CAM_COLUMNS, LOAD_COLUMNS
 from engine_model.paths import resolve_reference
 from engine_model.spec.valves import valve_statics
+from engine_model.spec.writer import absorber_bodies, absorber_element
 from engine_model.tables import read_periodic_table
 
 from .layout import disc_blank
@@ -107,7 +109,7 @@ class Parts:
         s = self.spec
         out = ['<?xml version="1.0"?>', "<!-- " + self.note.replace("--", "- -") + " -->",
                f'<robot name="{s.name}" xmlns:em="{NS}">', '  <link name="world"/>']
-        out += [self.gear(g) for g in s.gears]
+        out += [self.gear(g) + ("" if statics else self.absorber(g)) for g in s.gears]
         bodies, couplings = self.camshaft()
         n = len(self.cam.segments)
         out.append(f"  <!-- camshaft: {COUNT.get(n, n)} segments on absolute rotations, coupled "
@@ -198,6 +200,16 @@ class Parts:
             f'  <joint name="{j}_rot" type="continuous"><parent link="{j}_cy"/><child '
             f'link="{link}"/><axis xyz="0 0 1"/></joint>']
         return "\n".join(lines)
+
+    def absorber(self, g) -> str:
+        """The pendulum bodies and <em:absorber> of a gear's ``absorber`` key (the spec
+        writer's, on this writer's gear link), or ""."""
+        if g.absorber is None:
+            return ""
+        a = dataclasses.replace(g.absorber, gear=f"{g.name}_gear")
+        return "".join(f"\n  {line}" for line in [
+            f"<!-- absorber on {g.name}: tuned order {a.tuned_order:.6g} -->",
+            *absorber_bodies(a), absorber_element(a)])
 
     def camshaft(self) -> tuple[str, list[str]]:
         """Segments on absolute rotations about the cam gear's axis, from z = 0 backwards,
