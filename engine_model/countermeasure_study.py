@@ -59,11 +59,16 @@ def case_losses(folder: Path, row, model) -> dict:
 
 def variant_rows(variant, df, folder: Path, meshes) -> list[dict]:
     from .loader import load_model
+    from .sweep import read_case_meta
     model = load_model(variant.urdf)
     rows = []
     for _, r in df.iterrows():
+        # the case file's wall time (reading the model and simulating; not the worker's
+        # start-up, the rating and storing): the same whether computed now or resumed
+        wall = (float(read_case_meta(folder / r["file"])["wall_time"]) if r["status"] == "ok"
+                else float(r["wall_time"]))
         row = dict(variant=variant.name, speed_rpm=float(r["speed_rpm"]), status=r["status"],
-                   cycles=int(r["cycles"]), wall_time=float(r["wall_time"]),
+                   cycles=int(r["cycles"]), wall_time=wall,
                    simulated=float(r["t_end"]), impulse_total_cycles=r["impulse_total_cycles"])
         for m in meshes + ["total"]:
             for suffix in ("mean", "ci_low", "ci_high"):

@@ -29,8 +29,9 @@ LAYERS = [
     ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium"]),
     ("run", ["run", "results", "results_v1", "run_assembly", "simulate", "export"]),
-    ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots"]),
-    ("studies", ["sweep", "study", "sweep_plots", "reference_engine"]),
+    ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots", "losses"]),
+    ("studies", ["sweep", "study", "sweep_plots", "reference_engine", "countermeasures",
+                 "countermeasure_study", "countermeasure_report"]),
     ("interface", ["viewer", "cli", "__main__"]),
 ]
 
