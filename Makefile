@@ -10,7 +10,7 @@ OLDEST := requirements/oldest.txt
 OLDEST_VENV := .venv-oldest
 LOCK_VENV := .venv-lock
 
-.PHONY: demo test test-oldest validate install lock clean
+.PHONY: demo test test-oldest validate countermeasures install lock clean
 
 # A changed lock or pyproject rebuilds the venv from scratch, so nothing outside the lock stays.
 # pip and setuptools come first from the same constraints; the project is then built with
@@ -32,6 +32,12 @@ test: $(STAMP)
 
 validate: $(STAMP)
 	$(BIN)/python tools/validate.py
+
+# The countermeasure study on the reference engine (docs/countermeasures.md); resumes.
+COUNTERMEASURES_SPEEDS ?= 600:2000:100
+countermeasures: $(STAMP)
+	$(BIN)/engine-model countermeasures --speeds $(COUNTERMEASURES_SPEEDS) --cycles auto \
+	    -o countermeasures-output
 
 # The lowest versions pyproject.toml claims (requirements/oldest.txt), in a venv of their own.
 $(OLDEST_VENV)/.installed: pyproject.toml $(OLDEST)
@@ -59,4 +65,4 @@ lock:
 	rm -rf $(LOCK_VENV)
 
 clean:
-	rm -rf $(VENV) $(OLDEST_VENV) $(LOCK_VENV) demo-output
+	rm -rf $(VENV) $(OLDEST_VENV) $(LOCK_VENV) demo-output countermeasures-output
