@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from .countermeasures import TITLES
-from .losses import KINDS, LABELS
+from .losses import LABELS, PARTS
 
-LOSS_KINDS = KINDS + ("rest",)
+# the loss a remedy brings in itself (the oil film: what the split has no law for, "rest")
+OWN_LOSS = {"scissor": "spring_hysteresis", "absorber": "absorber_damping", "bushings": "rest"}
 
 
 def table_bytes(df, kind: str) -> bytes:
@@ -49,8 +50,7 @@ def markdown(table, summary: dict, pending: dict, meshes) -> str:
             change = (f"{100 * s['change']:+.1f} % [{100 * s['diff_low'] / mean_base:+.1f}, "
                       f"{100 * s['diff_high'] / mean_base:+.1f}]"
                       + ("" if s["told_apart"] else ", not told apart"))
-        own = {"scissor": "spring_hysteresis", "absorber": "absorber_damping",
-               "bushings": "rest"}.get(name)
+        own = OWN_LOSS.get(name)
         wall = number(s["wall_time"]) + (f" ({s['wall_time_P']:.3g} P)" if "wall_time_P" in s
                                          else "")
         lines.append(f"| {s['title']} | {with_band(s.get('total', math.nan), s.get('total_low', math.nan), s.get('total_high', math.nan))} "
@@ -71,9 +71,18 @@ def markdown(table, summary: dict, pending: dict, meshes) -> str:
     return "\n".join(lines) + "\n"
 
 
-def verdict_text(summary: dict, pending: dict, speeds, cycles) -> str:
+def remedy_text(keys: dict) -> str:
+    if keys and all(isinstance(v, dict) for v in keys.values()):
+        return "; ".join(f"{name}: {remedy_text(v)}" for name, v in keys.items())
+    return ", ".join(f"{k} = {v:.6g}" for k, v in keys.items())
+
+
+def verdict_text(summary: dict, pending: dict, speeds, cycles, built=()) -> str:
     lines = [f"countermeasure study: {len(set(speeds))} speeds {min(speeds):g} .. "
-             f"{max(speeds):g} rpm, measured cycles {cycles}",
+             f"{max(speeds):g} rpm, measured cycles "
+             f"{cycles if cycles == 'auto' else f'{cycles:g}'}"]
+    lines += [f"  {TITLES[v.name]}: {remedy_text(v.remedy)}" for v in built if v.remedy]
+    lines += [
              "total impact impulse of the tooth meshes, per engine cycle summed over the "
              "speeds, 95 % interval:"]
     for name, s in summary.items():
@@ -86,7 +95,7 @@ def verdict_text(summary: dict, pending: dict, speeds, cycles) -> str:
     lines.append("losses, mean over speeds (W):")
     for name, s in summary.items():
         parts = ", ".join(f"{LABELS[k].split(' (')[0]} {s[f'loss_{k}']:.4g}"
-                          for k in LOSS_KINDS if math.isfinite(s[f"loss_{k}"])
+                          for k in PARTS if math.isfinite(s[f"loss_{k}"])
                           and abs(s[f"loss_{k}"]) > 0)
         lines.append(f"  {s['title']:<36} total {number(s['loss_total'])}: {parts}")
     lines.append("run time:")
@@ -141,9 +150,9 @@ def plots(out: Path, table, meshes) -> list[Path]:
     written.append(save_figure(fig, out / "impulse_per_mesh.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    means = ok.groupby("variant")[[f"loss_{k}" for k in LOSS_KINDS]].mean()
+    means = ok.groupby("variant")[[f"loss_{k}" for k in PARTS]].mean()
     bottom = np.zeros(len(names))
-    for kind in LOSS_KINDS:
+    for kind in PARTS:
         values = np.array([means.loc[n, f"loss_{kind}"] for n in names])
         if np.nanmax(np.abs(values)) > 0:
             ax.bar(range(len(names)), values, bottom=bottom, label=LABELS[kind])
@@ -166,7 +175,7 @@ def write_outputs(out: Path, table, summary: dict, pending: dict, meshes, built,
     path = out / "countermeasures.md"
     write_text(path, markdown(table, summary, pending, meshes))
     files.append(path)
-    verdict = verdict_text(summary, pending, speeds, cycles)
+    verdict = verdict_text(summary, pending, speeds, cycles, built)
     write_text(out / "verdict.txt", verdict)
     files.append(out / "verdict.txt")
     if len(table) and (table["status"] == "ok").any():

@@ -21,11 +21,8 @@ import numpy as np
 from .countermeasure_report import write_outputs
 from .countermeasures import TITLES, VARIANTS, PendingVariant, pending_reason, prepare
 from .errors import EngineModelError
-from .losses import KINDS, dissipation_by_kind
+from .losses import PARTS, dissipation_by_kind
 
-LOSS_KINDS = KINDS + ("rest",)
-OWN_LOSS = {"scissor": "spring_hysteresis", "absorber": "absorber_damping",
-            "bushings": "rest", "backlash": "mesh_damping", "baseline": "mesh_damping"}
 
 
 @dataclass(frozen=True)
@@ -50,7 +47,7 @@ def case_losses(folder: Path, row, model) -> dict:
             pass
     run = load_run(folder / row["file"])
     energy = dissipation_by_kind(model.with_speed(float(row["speed_rpm"])), run)
-    out = {k: energy[k] / energy["duration"] for k in LOSS_KINDS + ("total",)}
+    out = {k: energy[k] / energy["duration"] for k in PARTS + ("total",)}
     out["duration"] = energy["duration"]
     cache.parent.mkdir(exist_ok=True)
     write_text(cache, json.dumps(out, allow_nan=False) + "\n")
@@ -75,7 +72,7 @@ def variant_rows(variant, df, folder: Path, meshes) -> list[dict]:
                 key = f"impulse_{m}_{suffix}"
                 row[key] = float(r[key]) if key in r else np.nan
         losses = case_losses(folder, r, model) if r["status"] == "ok" else {}
-        for kind in LOSS_KINDS + ("total",):
+        for kind in PARTS + ("total",):
             row[f"loss_{kind}"] = float(losses.get(kind, np.nan))
         rows.append(row)
     return rows
@@ -98,7 +95,7 @@ def summarise(table, name: str, p_seconds: float | None) -> dict:
     out["wall_per_simulated_s"] = out["wall_time"] / out["simulated"] if out["simulated"] else math.nan
     if p_seconds:
         out["wall_time_P"] = out["wall_time"] / p_seconds
-    for kind in LOSS_KINDS + ("total",):
+    for kind in PARTS + ("total",):
         out[f"loss_{kind}"] = float(mine[f"loss_{kind}"].mean()) if len(mine) else math.nan
     mine_sample = samples.get(1.0)
     if mine_sample is not None and len(mine_sample) >= 2:

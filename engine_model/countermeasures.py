@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import glob
 import math
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 

@@ -28,6 +28,7 @@ from .system import build_system
 
 KINDS = ("mesh_damping", "backlash_oil", "contact_damping", "bearing_damping",
          "absorber_damping", "spring_hysteresis", "joint_spring_damping")
+PARTS = KINDS + ("rest",)        # what the total splits into
 LABELS = {"mesh_damping": "mesh damping (teeth in contact)",
           "backlash_oil": "oil inside the backlash",
           "contact_damping": "joint-space contacts (valvetrain, camshaft)",
