@@ -193,8 +193,10 @@ def edits(variant: str, remedy) -> list[tuple[str, str, str, object]]:
     if where is None:
         return []
     kind, names = where
-    if variant == "bushings":
-        return [(kind, name, "journal", keys[name]) for name in names]
+    if variant == "bushings":      # the journal takes the place of the bearing springs
+        return [(kind, name, key, value) for name in names for key, value in (
+            ("bearing_stiffness", None), ("bearing_damping_ratio", None),
+            ("bearing_damping", None), ("journal", keys[name]))]
     if variant == "backlash":
         return [(kind, names, key, value) for key, value in keys.items()]
     return [(kind, names, variant, keys)]
@@ -202,18 +204,19 @@ def edits(variant: str, remedy) -> list[tuple[str, str, str, object]]:
 
 def edited_text(doc, text: str, changes) -> str:
     """The spec text with each (kind, name, key, value) set: the key's line replaced when
-    the table has it, else a line added under the table's header."""
+    the table has it, else a line added under the table's header; a value None removes the
+    key's line (when the table has it)."""
     lines = text.splitlines(keepends=True)
     at = []
     for kind, name, key, value in changes:
         s = section(doc, kind, name)
-        line = f"{key} = {toml_value(value)}   # countermeasure study\n"
+        line = [] if value is None else [f"{key} = {toml_value(value)}   # countermeasure study\n"]
         if key in s.key_lines:
             at.append((s.key_lines[key] - 1, 1, line))
-        else:
+        elif value is not None:
             at.append((s.header_line, 0, line))
-    for index, drop, line in sorted(at, reverse=True):
-        lines[index:index + drop] = [line]
+    for index, drop, line in sorted(at, key=lambda a: a[:2], reverse=True):
+        lines[index:index + drop] = line
     return "".join(lines)
 
 

@@ -158,10 +158,14 @@ def test_scissor_is_pending_until_the_spec_writes_it(built, tmp_path):
 def test_scissor_variant_adds_the_half_its_spring_and_one_flank_mesh(built, baseline):
     model = load(built[1]["scissor"].urdf)
     keys = built[1]["scissor"].remedy
-    assert len(model.meshes) == len(baseline.meshes) + 1
-    flanks = sorted(m.flanks for m in model.meshes if m.flanks != "both")
-    assert len(flanks) == 2 and flanks[0] != flanks[1]      # one half per flank
-    (spring,) = [s for s in model.springs if s.preload]
+    # the FIP's one mesh gets a twin for the free half, on one flank (the main half keeps
+    # both: docs/countermeasures.md); every other mesh as it was
+    (half,) = [m for m in model.meshes if m.flanks != "both"]
+    a, b = mesh_data(baseline), mesh_data(model)
+    assert {k: v for k, v in b.items() if k != half.name} == a
+    assert {half.gear_a, half.gear_b} & {"idler1a_gear"}
+    (twist,) = set(model.joint_names) - set(baseline.joint_names)
+    (spring,) = [s for s in model.springs if s.joint == twist]
     assert (abs(spring.preload), spring.stiffness, spring.damping) == (
         keys["preload"], keys["stiffness"], keys["damping"])
     assert len(model.joint_names) == len(baseline.joint_names) + 1
