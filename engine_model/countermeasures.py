@@ -61,7 +61,7 @@ class Variant:
     name: str
     spec: Path                  # OUT/models/<name>.toml
     urdf: Path | None           # None when pending
-    remedy: dict                # the spec keys it adds: {where: {key: value}}
+    remedy: dict                # the keys it sets ({key: value}; bushings: per idler)
     pending: str = ""           # why it cannot run yet
 
 
@@ -138,6 +138,8 @@ def remedies(doc, spec) -> dict:
     {variant: (where, {key: value}, {quantity: value})}."""
     from .spec import blank
     from .spec.valvetrain import read_valvetrain
+    for name in (FIP_GEAR, CAM_GEAR, *IDLERS):
+        section(doc, "gear", name)
     out = {"baseline": (None, {}, {})}
     fip = spec.gear(FIP_GEAR)
     meshes = [m for m in spec.meshes if FIP_GEAR in (m.gear_a, m.gear_b)]

@@ -292,6 +292,10 @@ def test_study_resumes_without_computing_again(study, monkeypatch, tmp_path):
                                   "numbers, got '600:abc:100'"),
     (["--p-seconds", "-1"], "--p-seconds must be > 0 s, got -1.0"),
     (["--cycles", "many"], "--cycles: expected a number of cycles or 'auto', got 'many'"),
+    (["--spec", str(URDF / "medium_duty_i4.toml")],
+     f"{URDF / 'medium_duty_i4.toml'}: countermeasures: no [[gear]] named 'idler1a' (the "
+     f"study's remedies go on the reference engine's fip, cam, idler1_fip, idler1a, idler2, "
+     f"idler3)"),
 ])
 def test_bad_options_are_one_line(tmp_path, args, message):
     result = CliRunner().invoke(main, ["countermeasures", *args, "-o", str(tmp_path / "o")])
