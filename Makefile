@@ -34,10 +34,12 @@ validate: $(STAMP)
 	$(BIN)/python tools/validate.py
 
 # The countermeasure study on the reference engine (docs/countermeasures.md); resumes.
+# The absorber runs on the scipy path (hours per speed): COUNTERMEASURES_VARIANTS=backlash,...
 COUNTERMEASURES_SPEEDS ?= 600:2000:100
+COUNTERMEASURES_VARIANTS ?= all
 countermeasures: $(STAMP)
 	$(BIN)/engine-model countermeasures --speeds $(COUNTERMEASURES_SPEEDS) --cycles auto \
-	    -o countermeasures-output
+	    --variants $(COUNTERMEASURES_VARIANTS) -o countermeasures-output
 
 # The lowest versions pyproject.toml claims (requirements/oldest.txt), in a venv of their own.
 $(OLDEST_VENV)/.installed: pyproject.toml $(OLDEST)
