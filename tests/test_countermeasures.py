@@ -302,3 +302,30 @@ def test_bad_options_are_one_line(tmp_path, args, message):
     assert result.exit_code == 2, result.output
     assert result.stderr == f"engine-model: error: {message}\n"
     assert not (tmp_path / "o").exists()
+
+
+def test_spec_edits_set_exactly_the_remedy_keys():
+    """Each variant's spec, parsed back: the remedy's keys set on its tables, the bushings'
+    journal in place of the idlers' bearing keys, every other table as it was."""
+    import tomllib
+    doc = read_document(SPEC)
+    found = cm.remedies(doc, read_train(doc))
+    original = tomllib.loads(SPEC.read_text())
+    for variant in cm.VARIANTS:
+        text = cm.edited_text(doc, SPEC.read_text(), cm.edits(variant, found[variant]))
+        data = tomllib.loads(text)
+        assert data.keys() == original.keys()
+        for kind in ("gear", "mesh"):
+            for new, old in zip(data[kind], original[kind], strict=True):
+                expected = dict(old)
+                if variant == "bushings" and old.get("name") in cm.IDLERS:
+                    for key in ("bearing_stiffness", "bearing_damping_ratio"):
+                        del expected[key]
+                    expected["journal"] = found["bushings"][1][old["name"]]
+                elif variant in ("scissor", "absorber") and old.get("name") == found[variant][0][1]:
+                    expected[variant] = found[variant][1]
+                elif variant == "backlash" and old.get("name") == cm.FIP_MESH:
+                    expected["backlash"] = found["backlash"][1]["backlash"]
+                assert new == expected
+        assert {k: v for k, v in data.items() if k not in ("gear", "mesh")} == \
+            {k: v for k, v in original.items() if k not in ("gear", "mesh")}
