@@ -10,7 +10,7 @@ OLDEST := requirements/oldest.txt
 OLDEST_VENV := .venv-oldest
 LOCK_VENV := .venv-lock
 
-.PHONY: demo test test-oldest validate install lock clean
+.PHONY: demo test test-oldest validate countermeasures install lock clean
 
 # A changed lock or pyproject rebuilds the venv from scratch, so nothing outside the lock stays.
 # pip and setuptools come first from the same constraints; the project is then built with
@@ -32,6 +32,14 @@ test: $(STAMP)
 
 validate: $(STAMP)
 	$(BIN)/python tools/validate.py
+
+# The countermeasure study on the reference engine (docs/countermeasures.md); resumes.
+# The absorber runs on the scipy path (hours per speed): COUNTERMEASURES_VARIANTS=backlash,...
+COUNTERMEASURES_SPEEDS ?= 600:2000:100
+COUNTERMEASURES_VARIANTS ?= all
+countermeasures: $(STAMP)
+	$(BIN)/engine-model countermeasures --speeds $(COUNTERMEASURES_SPEEDS) --cycles auto \
+	    --variants $(COUNTERMEASURES_VARIANTS) -o countermeasures-output
 
 # The lowest versions pyproject.toml claims (requirements/oldest.txt), in a venv of their own.
 $(OLDEST_VENV)/.installed: pyproject.toml $(OLDEST)
@@ -59,4 +67,4 @@ lock:
 	rm -rf $(LOCK_VENV)
 
 clean:
-	rm -rf $(VENV) $(OLDEST_VENV) $(LOCK_VENV) demo-output
+	rm -rf $(VENV) $(OLDEST_VENV) $(LOCK_VENV) demo-output countermeasures-output

@@ -30,8 +30,9 @@ LAYERS = [
     ("solvers", ["integrate", "compiled", "equilibrium", "journal_statics"]),
     ("run", ["run", "results", "results_v1", "run_assembly", "simulate", "export"]),
     ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots", "impact_table",
-                  "streaming"]),
-    ("studies", ["sweep", "study", "sweep_plots", "reference_engine"]),
+                  "streaming", "losses"]),
+    ("studies", ["sweep", "study", "sweep_plots", "reference_engine", "countermeasures",
+                 "countermeasure_study", "countermeasure_report"]),
     ("interface", ["viewer", "cli", "__main__"]),
 ]
 
