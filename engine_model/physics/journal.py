@@ -13,9 +13,10 @@ length (L^3/6 of the parabola (L^2/4 - z^2)):
 (wedge: pressure where the gap converges along the surface speed; squeeze: where it closes).
 The film carries no tension (the pi-film, Gumbel's condition): pressure only where g > 0,
     g = |(A, B)| cos(a - a0),  a0 = atan2(-A, B),  positive on a0 - pi/2 < a < a0 + pi/2,
-a half that turns with the squeeze and wedge velocity (Booker's moving boundary: J. Lubr.
-Technol. 1965; Childs, Turbomachinery Rotordynamics, Wiley 1993, ch. 4; the same start angle
-as gerritnowald/transient_rotordynamic's short_bearing_forces), so the force is continuous
+a half that turns with the squeeze and wedge velocity (the moving pi-film boundary of the
+dynamically loaded short bearing, Booker's form: Childs, Turbomachinery Rotordynamics, Wiley
+1993, ch. 4; the same start angle as gerritnowald/transient_rotordynamic's
+short_bearing_forces), so the force is continuous
 in (eps, eps', phi', omega), also where Omega - 2 phi' changes sign. Force on the journal,
 F = -R int P(a) (cos a e_r + sin a e_t) da over that half:
     F_r = -(K/2) (B I_cc - A I_sc),  F_t = -(K/2) (B I_sc - A I_ss),  K = mu R L^3 / c^2
@@ -44,7 +45,8 @@ power -F . v; the film's drag torque on the journal (Petroff's, about mu 2 pi R^
 and the energy the wedge draws from the spin are left out (a loss of the drive, not of the
 train's vibration): in a steady orbit the film's net -F . v is what it takes out of the
 vibration. Leaves out: film rupture other than the moving pi-film, thermal effects,
-misalignment, the finite length (L/D > ~0.5 overestimates its force less than ~20 %).
+misalignment, the finite length (above L/D of about 0.5 the short-bearing force is an
+overestimate).
 """
 from __future__ import annotations
 
