@@ -62,7 +62,7 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
     spacing = 0.0 if not settings.output_rate else 1.0 / settings.output_rate
     F, I = pack(sys)
     (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
-     segments) = kernels.integrate(
+     segments, tally) = kernels.integrate(
         F, I, np.ascontiguousarray(sys.initial_state(), dtype=np.float64),
         float(t_start), float(t_end), float(rtol), float(atol), float(settings.max_step),
         float(h_hyst), float(settings.step_cap_fraction), int(settings.chatter_limit),
@@ -95,7 +95,8 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
         failed_mesh = sys.mesh_names[fail_mesh]
     stats = dict(nsteps=int(nsteps), nfev=int(nfev), segments=int(segments),
                  contact_changes=len(ev), wall_time=_time.perf_counter() - wall,
-                 settings=asdict(settings), atol_used=atol, backend="compiled")
+                 settings=asdict(settings), atol_used=atol, backend="compiled",
+                 work={name: int(v) for name, v in zip(kernels.TALLY_NAMES, tally)})
     if status == kernels.ABORTED:
         stats["aborted_at"] = float(fail_t)
     return Trajectory(

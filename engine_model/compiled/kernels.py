@@ -71,6 +71,14 @@ SAMPLES = np.linspace(0.0, 1.0, 9)[1:]        # integrate._SAMPLES
 # status codes of `integrate` (messages are written by the Python wrapper)
 OK, MAX_STEPS, STEP_FAILED, NON_FINITE, CHATTER, NON_FINITE_RHS, INITIAL_NON_FINITE = range(7)
 ABORTED = 7
+# the loop's work, by kind (the ``tally`` it returns): rejected step attempts, steps whose
+# dense output was built, suspect elements sampled, guard evaluations in the event search
+# (samples and Brent), and the right-hand-side evaluations of the steps, of the dense
+# outputs, at the contact changes (two each: before and after) and at the start
+(T_REJECTED, T_DENSE, T_SUSPECT, T_GUARD, T_FEV_STEP, T_FEV_DENSE, T_FEV_EVENT,
+ T_FEV_START) = range(8)
+TALLY_NAMES = ("rejected_steps", "dense_outputs", "suspect_elements", "guard_evaluations",
+               "fev_steps", "fev_dense", "fev_events", "fev_start")
 
 # --- the packed model: two flat buffers (see pack.py) ----------------------------------
 # I[0:8]: counts; I[8 + k]: where field k starts (in F for the float fields, in I for the
@@ -610,8 +618,9 @@ def dense_guard(F, I, Fd, y_old, t_old, h, t, j, s, which, hyst):
 
 
 @njit(cache=True, error_model="numpy")
-def brent(F, I, Fd, y_old, t_old, h, j, s, which, hyst, xa, xb, fa, fb):
-    """scipy.optimize.brentq (brentq.c) on dense_guard, fa = g(xa), fb = g(xb) given."""
+def brent(F, I, Fd, y_old, t_old, h, j, s, which, hyst, xa, xb, fa, fb, tally):
+    """scipy.optimize.brentq (brentq.c) on dense_guard, fa = g(xa), fb = g(xb) given
+    (tally[T_GUARD] counts its evaluations)."""
     xpre = xa
     xcur = xb
     fpre = fa
@@ -663,15 +672,16 @@ def brent(F, I, Fd, y_old, t_old, h, j, s, which, hyst, xa, xb, fa, fb):
         else:
             xcur += delta if sbis > 0 else -delta
         fcur = dense_guard(F, I, Fd, y_old, t_old, h, xcur, j, s, which, hyst)
+        tally[T_GUARD] += 1
     return xcur
 
 
 @njit(cache=True, error_model="numpy")
-def locate(F, I, state, Fd, y_old, t_old, t_new, h, suspect, extra, n_extra, hyst):
+def locate(F, I, state, Fd, y_old, t_old, t_new, h, suspect, extra, n_extra, hyst, tally):
     """integrate._locate: the earliest guard crossing in (t_old, t_new] (found flag first).
     Each suspect element is sampled on its own grid, the fixed fractions and its own four
     Hermite extrema (extra[4 k: 4 k + 4] for the k-th suspect element), so the cost is
-    linear in the number of suspect elements."""
+    linear in the number of suspect elements. tally counts the suspects and guard evaluations."""
     nm = I[NMESH]
     grid = np.empty(len(SAMPLES) + 4)
     span = t_new - t_old
@@ -682,6 +692,7 @@ def locate(F, I, state, Fd, y_old, t_old, t_new, h, suspect, extra, n_extra, hys
         if not suspect[j]:
             continue
         k += 1
+        tally[T_SUSPECT] += 1
         m = 0
         for i in range(len(SAMPLES) + 4):      # np.unique(concatenate(...)), own extrema
             value = SAMPLES[i] if i < len(SAMPLES) else extra[4 * k + i - len(SAMPLES)]
@@ -708,18 +719,21 @@ def locate(F, I, state, Fd, y_old, t_old, t_new, h, suspect, extra, n_extra, hys
             time = t_old + span * grid[r]
             g1 = dense_guard(F, I, Fd, y_old, t_old, h, time, j, s, 0, hyst)
             g2 = dense_guard(F, I, Fd, y_old, t_old, h, time, j, s, 1, hyst)
+            tally[T_GUARD] += 2
             if g1 >= 0 or g2 >= 0:
                 which = 0 if g1 >= 0 else 1
                 ga = dense_guard(F, I, Fd, y_old, t_old, h, a, j, s, which, hyst)
+                tally[T_GUARD] += 1
                 if ga >= 0:
                     root = a
                 else:
                     gb = g1 if which == 0 else g2
                     root = brent(F, I, Fd, y_old, t_old, h, j, s, which, hyst, a, time, ga,
-                                 gb)
+                                 gb, tally)
                     step = max(abs(root), 1.0) * 4 * EPS
                     while dense_guard(F, I, Fd, y_old, t_old, h, root, j, s, which, hyst) \
                             < 0 and root < time:
+                        tally[T_GUARD] += 1
                         root = min(time, root + step)
                         step *= 2
                 if not found or root < best:
@@ -798,7 +812,8 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     """integrate.integrate in one compiled loop. Returns the recorded samples (buffers and
     their count), the events (t, mesh, from, to, rate; buffer and count), the status, the
     failure's time and index (a mesh for CHATTER, else a joint), the mesh that chattered
-    (-1: none) and the counts nsteps, nfev, segments. ``abort[0]`` set to non-zero by
+    (-1: none), the counts nsteps, nfev, segments and the tally of the work by kind
+    (TALLY_NAMES). ``abort[0]`` set to non-zero by
     another thread ends the loop before its next step with ABORTED."""
     F = borrowed(F_in)                         # the caller owns F_in and I_in
     I = borrowed(I_in)
@@ -846,6 +861,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     nsteps = 0
     nfev = 0
     segments = 1
+    tally = np.zeros(len(TALLY_NAMES), np.int64)
 
     cur = 0
     kinematics(F, I, t_start, y, w, kin[cur])
@@ -855,9 +871,10 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
                                      I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
     bad = rhs(F, I, state, t_start, y, f_tmp, w)
     nfev += 1
+    tally[T_FEV_START] += 1
     if bad >= 0:                               # integrate.py raises EngineModelError
         return (T, X, XD, S, nrec, E, nev, INITIAL_NON_FINITE, t_start, bad % nv, -1,
-                nsteps, nfev, segments)
+                nsteps, nfev, segments, tally)
     T, X, XD, S, nrec = record(T, X, XD, S, nrec, t_start, y, f_tmp, state)
     fail_mesh = -1
     running = t_end > t_start
@@ -866,12 +883,14 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     if running:                                # new_solver(t_start, x, None)
         bad = rhs(F, I, state, t, y, f, w)
         nfev += 1
+        tally[T_FEV_START] += 1
         t_bad = t
         if bad < 0:
             cap_now = step_cap(F, I, state, kin[cur], cap_fraction, max_step)
             h_abs, bad, t_bad = select_initial_step(F, I, state, t, y, f, t_end, cap_now,
                                                     rtol, atol, y_tmp, f_tmp, w)
             nfev += 1
+            tally[T_FEV_START] += 1
         if bad >= 0:
             status, fail_t, fail_index = NON_FINITE_RHS, t_bad, bad % nv
             running = False
@@ -889,10 +908,13 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         code, t_new, h_abs, h, used, bad, t_bad = dop853_step(
             F, I, state, t, y, f, h_abs, cap_now, t_end, rtol, atol, K, y_new, y_tmp, w)
         nfev += used
+        tally[T_FEV_STEP] += used
         if code == NON_FINITE_RHS:
             status, fail_t, fail_index = NON_FINITE_RHS, t_bad, bad % nv
             break
         nsteps += 1
+        if code == OK:                         # N_STAGES evaluations per attempt
+            tally[T_REJECTED] += used // N_STAGES - 1
         if code == STEP_FAILED:
             status = STEP_FAILED
             fail_t = t
@@ -948,11 +970,13 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             used, bad, t_bad = dense_prepare(F, I, state, t_old, y_old, y, f, h, K, Fd, y_tmp,
                                              w)
             nfev += used
+            tally[T_DENSE] += 1
+            tally[T_FEV_DENSE] += used
             if bad >= 0:
                 status, fail_t, fail_index = NON_FINITE_RHS, t_bad, bad % nv
                 break
             found, t_e = locate(F, I, state, Fd, y_old, t_old, t, h, suspect, extra, n_extra,
-                                hyst)
+                                hyst, tally)
         if not found:                          # rec.offer
             if spacing > 0 and nrec > 0 and t - T[nrec - 1] < spacing:
                 pend = True
@@ -968,6 +992,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         dense_state(Fd, y_old, t_old, h, t_e, x_e)
         bad = rhs(F, I, state, t_e, x_e, f_tmp, w)
         nfev += 1
+        tally[T_FEV_EVENT] += 1
         if bad >= 0:
             status, fail_t, fail_index = NON_FINITE_RHS, t_e, bad % nv
             break
@@ -1001,6 +1026,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         copy(new_state, state)
         bad = rhs(F, I, state, t_e, x_e, f_tmp, w)
         nfev += 1
+        tally[T_FEV_EVENT] += 1
         if bad >= 0:
             status, fail_t, fail_index = NON_FINITE_RHS, t_e, bad % nv
             break
@@ -1012,11 +1038,9 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         if t_e < t_end:                        # new_solver(t_e, x_e, last_h)
             t = t_e
             copy(x_e, y)
-            bad = rhs(F, I, state, t, y, f, w)
-            nfev += 1
-            if bad >= 0:
-                status, fail_t, fail_index = NON_FINITE_RHS, t, bad % nv
-                break
+            # f(t_e, x_e) in the new states is f_tmp, just evaluated (and finite): the same
+            # arguments give the same bits, so the restart's own evaluation is skipped
+            copy(f_tmp, f)
             span = t_end - t
             h_abs = last_h if last_h < span else span
             running = True
@@ -1026,7 +1050,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         T, X, XD, S, nrec = record(T, X, XD, S, nrec, pend_t, pend_x, pend_xd, pend_s)
     touch(owners)
     return (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
-            segments)
+            segments, tally)
 
 
 # --- the cache of these functions follows the physics they inline -------------------------
