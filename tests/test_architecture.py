@@ -30,7 +30,7 @@ LAYERS = [
     ("solvers", ["integrate", "compiled", "equilibrium"]),
     ("run", ["run", "results", "results_v1", "run_assembly", "simulate", "export"]),
     ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots"]),
-    ("studies", ["sweep", "study", "sweep_plots", "reference_engine"]),
+    ("studies", ["sweep", "study", "sweep_plots", "reference_engine", "benchmarks"]),
     ("interface", ["viewer", "cli", "__main__"]),
 ]
 

@@ -46,32 +46,13 @@ PEER_DIR = ROOT.parent / "shared" / "baseline"
 URDF = ROOT / "urdf"
 
 import engine_model as em  # noqa: E402
+from engine_model import benchmarks  # noqa: E402
+from engine_model.benchmarks import best_of, final_speeds, speed_error  # noqa: E402
 from engine_model.integrate import integrate  # noqa: E402
 from engine_model.system import build_system  # noqa: E402
 
 
 # --- helpers -----------------------------------------------------------------------------
-def best_of(repeat: int, fn, *args, **kwargs):
-    """(best wall time, the result of that run) of ``repeat`` calls."""
-    best, result = np.inf, None
-    for _ in range(max(1, repeat)):
-        t0 = time.perf_counter()
-        value = fn(*args, **kwargs)
-        wall = time.perf_counter() - t0
-        if wall < best:
-            best, result = wall, value
-    return best, result
-
-
-def speed_error(v, v_ref) -> float:
-    v, v_ref = np.asarray(v, float), np.asarray(v_ref, float)
-    return float(np.max(np.abs(v - v_ref) / np.maximum(np.abs(v_ref), 1.0)))
-
-
-def final_speeds(run, joints) -> np.ndarray:
-    return np.array([run.v(j)[-1] for j in joints])
-
-
 def row(label: str, wall: float, error: float | None, peer_wall: float | None = None,
         extra: str = "") -> None:
     err = "" if error is None else f"  error {error:8.1e}"
@@ -103,11 +84,7 @@ def machine() -> dict:
 
 
 def peer_module():
-    if not (PEER_DIR / "thesis_method.py").is_file():
-        return None
-    sys.path.insert(0, str(PEER_DIR))
-    import thesis_method
-    return thesis_method
+    return benchmarks.peer_module(PEER_DIR)
 
 
 def peer_load(peer):
@@ -678,60 +655,45 @@ def case_compile(args, results):
     results["compile"] = out
 
 
+def floor_row(name: str, t_end: float, rpm, per_period: float, repeat: int) -> dict:
+    """One model against its floors, with the loop's work tally and the share of its time
+    that the right-hand sides take (evaluations x the cost of one)."""
+    model = em.load_model(URDF / f"{name}.urdf", speed_rpm=rpm)
+    t_rhs = benchmarks.rhs_cost(build_system(model))
+    warm_up(model)
+    runs = [em.simulate(model, t_end, backend="compiled") for _ in range(max(1, repeat))]
+    run = min(runs, key=lambda r: r.stats["wall_time"])
+    s = run.stats
+    kernel, changes = s["wall_time"], s["contact_changes"]
+    fl = benchmarks.floor(model, t_end, per_period, t_rhs, changes)
+    work = dict(s.as_dict().get("work", {}))
+    rhs_share = s["nfev"] * t_rhs / kernel
+    print(f"  {name}: stiffest mode {fl['f_max_hz']:.0f} Hz -> {fl['steps']:.0f} steps in "
+          f"{t_end:g} s x 12 evaluations x {t_rhs * 1e6:.2f} us = {fl['seconds'] * 1e3:.1f} ms;"
+          f" measured {kernel * 1e3:.1f} ms ({s['nsteps']} steps, {s['nfev']} evaluations, "
+          f"{changes} changes): {kernel / fl['seconds']:.1f} x the floor", flush=True)
+    print(f"    with what each contact change requires (+17 evaluations): "
+          f"{fl['seconds_with_changes'] * 1e3:.1f} ms, measured / that "
+          f"{kernel / fl['seconds_with_changes']:.2f}")
+    print(f"    time in right-hand sides {100 * rhs_share:.0f} % (evaluations x "
+          f"{t_rhs * 1e6:.2f} us), the rest (stepping arithmetic, guard checks, event "
+          f"search, recording) {100 * (1 - rhs_share):.0f} %")
+    if work:
+        print("    work: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in work.items()))
+    return dict(**fl, rhs_us=t_rhs * 1e6, measured_s=kernel, nsteps=s["nsteps"],
+                nfev=s["nfev"], changes=changes, rhs_share=rhs_share, work=work)
+
+
 def case_floor(args, results):
-    from numba import njit
-
-    from engine_model.analytic import modes
-    from engine_model.compiled import kernels
-    from engine_model.compiled.pack import pack
-
-    @njit
-    def many_rhs(F_in, I_in, state_in, x_in, n):     # as the loop calls it: borrowed views
-        w_in = kernels.work_array(I_in)
-        out_in = np.zeros_like(x_in)
-        F, I, w = kernels.borrowed(F_in), kernels.borrowed(I_in), kernels.borrowed(w_in)
-        state, x, out = (kernels.borrowed(state_in), kernels.borrowed(x_in),
-                         kernels.borrowed(out_in))
-        for i in range(n):
-            kernels.rhs(F, I, state, 1e-9 * i, x, out, w)
-        return kernels.touch((w_in, out_in)) + out_in[0]
-
     print("\n(floor) steps the stiffest mesh mode requires x the cost of one compiled "
           "right-hand side", flush=True)
-    out = {}
-    linear = em.load_model(URDF / "gear_pair_linear.urdf")
-    f_lin = float(np.max(modes(linear).frequencies_hz))
-    run = em.simulate(linear, 0.05, backend="compiled")
-    per_period = run.stats["nsteps"] / 0.05 / f_lin
+    per_period = benchmarks.steps_per_period(em.load_model(URDF / "gear_pair_linear.urdf"))
     print(f"  DOP853 at rtol 1e-6 on the linear pair (no contact changes): "
-          f"{per_period:.2f} steps per period of its stiffest mode ({f_lin:.0f} Hz)")
+          f"{per_period:.2f} steps per period of its stiffest mode")
+    out = {}
     for name, t_end, rpm in (("idler_6dof", 0.2, None), ("timing_train_i6", 0.1, 1200)):
-        path = URDF / f"{name}.urdf"
-        if not path.is_file():
-            continue
-        model = em.load_model(path, speed_rpm=rpm)
-        sys_ = build_system(model)
-        f_max = float(np.max(modes(model).frequencies_hz))
-        F, I = pack(sys_)
-        state = np.ones(sys_.nmesh, np.int8)
-        x = sys_.initial_state()
-        many_rhs(F, I, state, x, 10)
-        n = 20000
-        t_rhs, _ = best_of(5, many_rhs, F, I, state, x, n)
-        t_rhs /= n
-        warm_up(model)
-        wall, run = best_of(args.repeat, em.simulate, model, t_end, backend="compiled")
-        kernel = run.stats["wall_time"]
-        steps_floor = f_max * per_period * t_end
-        floor = steps_floor * 12 * t_rhs
-        print(f"  {name}: stiffest mode {f_max:.0f} Hz -> {steps_floor:.0f} steps in "
-              f"{t_end:g} s x 12 evaluations x {t_rhs * 1e6:.2f} us = {floor * 1e3:.1f} ms; "
-              f"measured {kernel * 1e3:.1f} ms ({run.stats['nsteps']} steps, "
-              f"{run.stats['nfev']} evaluations, {run.stats['contact_changes']} changes): "
-              f"{kernel / floor:.1f} x the floor", flush=True)
-        out[name] = dict(f_max_hz=f_max, rhs_us=t_rhs * 1e6, steps_floor=steps_floor,
-                         floor_s=floor, measured_s=kernel, nsteps=run.stats["nsteps"],
-                         nfev=run.stats["nfev"])
+        if (URDF / f"{name}.urdf").is_file():
+            out[name] = floor_row(name, t_end, rpm, per_period, args.repeat)
     results["floor"] = dict(steps_per_period=per_period, models=out)
 
 
@@ -811,8 +773,131 @@ def case_agree(args, results):
     results["agree"] = out
 
 
+# --- issue 18: every target as a ratio to P, measured in this run --------------------------
+STUDY_SPEEDS = list(range(600, 2001, 100))
+STUDY_PHASES = list(range(0, 97, 12))
+
+
+def peer_p(args, results, fresh: bool = False) -> float | None:
+    """P (s): the peer on the 6-DoF idler, 0.2 s, best of --repeat. Measured once per run,
+    or again with ``fresh`` (right beside what it is compared with: on a shared machine the
+    load drifts over minutes); every measurement is kept in results["P_all"]."""
+    if "P" not in results or fresh:
+        peer = benchmarks.peer_idler(PEER_DIR, ROOT / "torques" / "generic_t1.csv",
+                                     repeat=args.repeat)
+        if peer is None:
+            print(f"  peer {PEER_DIR / 'thesis_method.py'} not found: no P, no ratios")
+            results["P"] = None
+            return None
+        results["P"] = peer.wall
+        results.setdefault("P_all", []).append(peer.wall)
+        print(f"  P = {peer.wall:.3f} s (the peer on the idler, 0.2 s, best of "
+              f"{args.repeat}; {peer.steps} steps, {peer.restarts} restarts)", flush=True)
+    return results["P"]
+
+
+def case_profile(args, results):
+    """Where one study case's time goes, stage by stage, in units of P."""
+    print("\n(profile) one study case of the timing train at 1200 rpm, stage by stage "
+          "(best of --repeat each), in units of P", flush=True)
+    P = peer_p(args, results)
+    path = URDF / "timing_train_i6.urdf"
+    out = {}
+    for cycles in ((1,) if args.quick else (1, 8)):
+        prof = benchmarks.case_profile(path, 1200, cycles=cycles, settle=1, repeat=args.repeat)
+        sec = prof["seconds"]
+        total = sum(sec.values())
+        print(f"  1 + {cycles} cycles ({prof['samples']} samples kept, case file "
+              f"{prof['file_bytes'] / 1e6:.1f} MB, {prof['stats']['contact_changes']} "
+              f"contact changes): {total:.3f} s = {total / P:.3f} P" if P else "")
+        for stage, value in sec.items():
+            print(f"    {stage:<14s} {value:8.4f} s  {100 * value / total:5.1f} %"
+                  + (f"  {value / P:.4f} P" if P else ""))
+        work = prof["work"]
+        steps = prof["stats"]["nsteps"]
+        if work and steps:
+            print("    per step: " + ", ".join(f"{k.replace('_', ' ')} {v / steps:.2f}"
+                                               for k, v in work.items()))
+        prof.pop("sys")
+        out[f"1+{cycles}"] = prof
+    results["profile"] = out
+
+
+def case_targets(args, results):
+    """Issue 18's targets, each as a ratio to P measured in this run."""
+    print("\n(targets) issue 18, ratios to P measured in this run", flush=True)
+    if benchmarks.peer_module(PEER_DIR) is None:
+        print(f"  peer {PEER_DIR / 'thesis_method.py'} not found: no P, no ratios")
+        return
+    rows = []
+    # the idler, 0.2 s, default settings: >= 400 x the peer, within 1e-6 of the reference;
+    # the peer and the project alternate, best of --repeat each
+    model = em.load_model(URDF / "idler_6dof.urdf")
+    ref = em.simulate(model, benchmarks.IDLER_T_END, rtol=1e-10 if args.quick else 1e-11,
+                      backend="scipy")
+    warm_up(model)
+    wall, P_idler = np.inf, np.inf
+    for _ in range(max(1, args.repeat)):
+        P_idler = min(P_idler, benchmarks.peer_idler(
+            PEER_DIR, ROOT / "torques" / "generic_t1.csv", repeat=1).wall)
+        w, r = best_of(1, em.simulate, model, benchmarks.IDLER_T_END)
+        if w < wall:
+            wall, run = w, r
+    print(f"  idler: peer {P_idler:.3f} s, project {wall * 1e3:.2f} ms (alternating, best of "
+          f"{args.repeat} each)", flush=True)
+    P = P_idler
+    err = speed_error(final_speeds(run, benchmarks.IDLER_JOINTS),
+                      final_speeds(ref, benchmarks.IDLER_JOINTS))
+    rows.append(("idler 0.2 s, default settings: P / wall", P / wall, ">= 400",
+                 P / wall >= 400 and err <= 1e-6, f"error {err:.1e} (<= 1e-6)"))
+    # one train cycle at 1200 rpm against its floor
+    per_period = benchmarks.steps_per_period(em.load_model(URDF / "gear_pair_linear.urdf"))
+    fl = floor_row("timing_train_i6", 0.1, 1200, per_period, args.repeat)
+    ratio = fl["measured_s"] / fl["seconds"]
+    rows.append(("train cycle 1200 rpm / floor", ratio, "<= 1.5", ratio <= 1.5,
+                 f"/ the floor with its contact changes "
+                 f"{fl['measured_s'] / fl['seconds_with_changes']:.2f}"))
+    # the full study
+    speeds = STUDY_SPEEDS[::7] if args.quick else STUDY_SPEEDS
+    n_full = len(STUDY_SPEEDS) * len(STUDY_PHASES)
+    n = len(speeds) * len(STUDY_PHASES)
+    repeat = args.study_repeat
+    for cycles, bound in ((1, 8.0), (8, 30.0)):
+        if args.quick and cycles > 1:
+            continue
+        P_before = peer_p(args, results, fresh=True)
+        wall = benchmarks.study_wall(URDF / "timing_train_i6.urdf", speeds, STUDY_PHASES,
+                                     cycles, repeat=repeat)
+        P_after = peer_p(args, results, fresh=True)
+        P = (P_before + P_after) / 2               # the load drifts while a study runs
+        value = wall / P * n_full / n
+        label = (f"study 1 + {cycles} cycles, {n} cases, 2 workers: wall / P"
+                 + (f" (x {n_full}/{n}: an estimate)" if n != n_full else ""))
+        rows.append((label, value, f"<= {bound:g}", value <= bound,
+                     f"{wall:.1f} s, best of {repeat}; P {P_before:.2f} s before, "
+                     f"{P_after:.2f} s after"))
+        print(f"  {label}: {value:.2f}", flush=True)
+    if not args.quick:
+        case_e(args, results)
+        eff = results["e"].get("timing train, study-like cases")
+        if eff:
+            rows.append(("sweep efficiency 1 -> 2 workers", 100 * eff["efficiency"], ">= 90 %",
+                         eff["efficiency"] >= 0.9, ""))
+        case_memory(args, results)
+        for label, r in results["memory"].items():
+            if label.startswith("train"):
+                mb = r["peak_mb"] - r["base_mb"]
+                rows.append((f"memory, {label}", mb, "<= 100 MB", mb <= 100, ""))
+    print(f"\n  {'target':<66s} {'value':>9s} {'bound':>9s}  met")
+    for label, value, bound, met, note in rows:
+        print(f"  {label:<66s} {value:9.2f} {bound:>9s}  {'yes' if met else 'NO '}  {note}")
+    results["targets"] = [dict(target=r[0], value=r[1], bound=r[2], met=bool(r[3]), note=r[4])
+                          for r in rows]
+
+
 CASES = dict(a=case_a, b=case_b, c=case_c, d=case_d, e=case_e, memory=case_memory,
-             compile=case_compile, floor=case_floor, study=case_study, agree=case_agree)
+             compile=case_compile, floor=case_floor, study=case_study, agree=case_agree,
+             profile=case_profile, targets=case_targets)
 QUICK = ("a", "b", "compile")
 
 
@@ -823,6 +908,8 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=3,
                         help="runs per timing of the compiled backend (best is kept)")
     parser.add_argument("--peer-repeat", type=int, default=1, help="runs per peer timing")
+    parser.add_argument("--study-repeat", type=int, default=1,
+                        help="runs per whole-study timing in targets (best is kept)")
     parser.add_argument("--json", help="also write the numbers to this file")
     args = parser.parse_args(argv)
     names = args.cases.split(",") if args.cases else (QUICK if args.quick else tuple(CASES))

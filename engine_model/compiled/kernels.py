@@ -71,13 +71,13 @@ SAMPLES = np.linspace(0.0, 1.0, 9)[1:]        # integrate._SAMPLES
 # status codes of `integrate` (messages are written by the Python wrapper)
 OK, MAX_STEPS, STEP_FAILED, NON_FINITE, CHATTER, NON_FINITE_RHS, INITIAL_NON_FINITE = range(7)
 ABORTED = 7
-# the loop's work, by kind (the ``tally`` it returns): rejected step attempts, steps whose
-# dense output was built, suspect elements sampled, guard evaluations in the event search
+# the loop's work, by kind (the ``tally`` it returns): rejected step attempts, steps held
+# to the free-flight step cap (below max_step), steps whose dense output was built, suspect elements sampled, guard evaluations in the event search
 # (samples and Brent), and the right-hand-side evaluations of the steps, of the dense
 # outputs, at the contact changes (two each: before and after) and at the start
-(T_REJECTED, T_DENSE, T_SUSPECT, T_GUARD, T_FEV_STEP, T_FEV_DENSE, T_FEV_EVENT,
- T_FEV_START) = range(8)
-TALLY_NAMES = ("rejected_steps", "dense_outputs", "suspect_elements", "guard_evaluations",
+(T_REJECTED, T_CAPPED, T_DENSE, T_SUSPECT, T_GUARD, T_FEV_STEP, T_FEV_DENSE, T_FEV_EVENT,
+ T_FEV_START) = range(9)
+TALLY_NAMES = ("rejected_steps", "capped_steps", "dense_outputs", "suspect_elements", "guard_evaluations",
                "fev_steps", "fev_dense", "fev_events", "fev_start")
 
 # --- the packed model: two flat buffers (see pack.py) ----------------------------------
@@ -452,12 +452,27 @@ def select_initial_step(F, I, state, t0, y0, f0, t_bound, max_step, rtol, atol, 
 @njit(cache=True, error_model="numpy", inline="always")
 def stage_input(K, y, h, s, out):
     """out = y + h sum_{r<s} A[s, r] K[r]: the state at which Runge-Kutta stage s is
-    evaluated (scipy's rk_step and _dense_output_impl)."""
+    evaluated (scipy's rk_step and _dense_output_impl). The stages are the outer loop and
+    the components the inner one, so that the inner loop runs over contiguous rows and
+    vectorises; each component still sums its terms in the order r = 0, 1, ..., so the
+    result is bit for bit that of the component-by-component loop."""
+    combine(K, RK_A[s], s, out)
     for i in range(y.shape[0]):
-        acc = 0.0
-        for r in range(s):
-            acc += K[r, i] * RK_A[s, r]
-        out[i] = y[i] + acc * h
+        out[i] = y[i] + out[i] * h
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def combine(K, coef, rows, out):
+    """out = sum_{r < rows} coef[r] K[r] (summed in the order r = 0, 1, ...; starting from
+    +0.0 as a scalar accumulator does)."""
+    n = out.shape[0]
+    for i in range(n):
+        out[i] = 0.0
+    for r in range(rows):
+        c = coef[r]
+        row = K[r]
+        for i in range(n):
+            out[i] += row[i] * c
 
 
 @njit(cache=True, error_model="numpy")
@@ -490,26 +505,23 @@ def dop853_step(F, I, state, t, y, f, h_abs, max_step, t_bound, rtol, atol, K, y
             nfev += 1
             if bad >= 0:
                 return NON_FINITE_RHS, t, h_abs, h, nfev, bad, t + RK_C[s] * h
+        combine(K, RK_B, N_STAGES, y_new)
         for i in range(n):
-            acc = 0.0
-            for r in range(N_STAGES):
-                acc += K[r, i] * RK_B[r]
-            y_new[i] = y[i] + h * acc
+            y_new[i] = y[i] + h * y_new[i]
         bad = rhs(F, I, state, t + h, y_new, K[N_STAGES], w)
         nfev += 1
         if bad >= 0:
             return NON_FINITE_RHS, t, h_abs, h, nfev, bad, t + h
+        # K[N_STAGES + 1], K[N_STAGES + 2]: scratch until dense_prepare fills them
+        err5, err3 = K[N_STAGES + 1], K[N_STAGES + 2]
+        combine(K, RK_E5, N_STAGES + 1, err5)
+        combine(K, RK_E3, N_STAGES + 1, err3)
         e5 = 0.0
         e3 = 0.0
         for i in range(n):
             scale = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-            a5 = 0.0
-            a3 = 0.0
-            for r in range(N_STAGES + 1):
-                a5 += K[r, i] * RK_E5[r]
-                a3 += K[r, i] * RK_E3[r]
-            a5 = a5 / scale
-            a3 = a3 / scale
+            a5 = err5[i] / scale
+            a3 = err3[i] / scale
             e5 += a5 * a5
             e3 += a3 * a3
         n5 = np.sqrt(e5)
@@ -550,17 +562,17 @@ def dense_prepare(F, I, state, t_old, y_old, y, f, h, K, Fd, y_tmp, w):
         nfev += 1
         if bad >= 0:
             return nfev, bad, t_old + RK_C[s] * h
+    for r in range(N_POW - 3):                 # IEEE products commute: RK_D[r, s] K[s, i]
+        row = Fd[3 + r]
+        combine(K, RK_D[r], N_EXT, row)
+        for i in range(n):
+            row[i] = h * row[i]
     for i in range(n):
         delta = y[i] - y_old[i]
         f_old = K[0, i]
         Fd[0, i] = delta
         Fd[1, i] = h * f_old - delta
         Fd[2, i] = 2 * delta - h * (f[i] + f_old)
-        for r in range(N_POW - 3):
-            acc = 0.0
-            for s in range(N_EXT):
-                acc += RK_D[r, s] * K[s, i]
-            Fd[3 + r, i] = h * acc
     return nfev, -1, t_old
 
 
@@ -915,6 +927,8 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         nsteps += 1
         if code == OK:                         # N_STAGES evaluations per attempt
             tally[T_REJECTED] += used // N_STAGES - 1
+            if cap_now < max_step and abs(h) >= cap_now * (1 - 1e-9):   # t + h - t rounds
+                tally[T_CAPPED] += 1
         if code == STEP_FAILED:
             status = STEP_FAILED
             fail_t = t
