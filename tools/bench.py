@@ -858,7 +858,7 @@ def case_targets(args, results):
                  f"/ the floor with its contact changes "
                  f"{fl['measured_s'] / fl['seconds_with_changes']:.2f}"))
     # the full study
-    speeds = STUDY_SPEEDS[::7] if args.quick else STUDY_SPEEDS
+    speeds = STUDY_SPEEDS[::args.study_every or (7 if args.quick else 1)]
     n_full = len(STUDY_SPEEDS) * len(STUDY_PHASES)
     n = len(speeds) * len(STUDY_PHASES)
     repeat = args.study_repeat
@@ -908,6 +908,9 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=3,
                         help="runs per timing of the compiled backend (best is kept)")
     parser.add_argument("--peer-repeat", type=int, default=1, help="runs per peer timing")
+    parser.add_argument("--study-every", type=int, default=0,
+                        help="targets: every n-th of the study's 15 speeds (default all; 7 with "
+                             "--quick), the wall scaled to the full study")
     parser.add_argument("--study-repeat", type=int, default=1,
                         help="runs per whole-study timing in targets (best is kept)")
     parser.add_argument("--json", help="also write the numbers to this file")
