@@ -17,6 +17,8 @@ against a tight-tolerance reference, so that ratios compare equal accuracy):
   floor    steps the stiffest mesh mode requires times the cost of one right-hand side
   study    the FIP phasing study on the timing train (15 speeds x 9 phases), 2 workers
   agree    compiled vs scipy final speeds at rtol 1e-6 and 1e-10 (and scipy vs itself)
+  profile  one study case stage by stage, and the loop's work tally, in units of P
+  targets  issue 18's targets, each as a ratio to P measured beside it
 
 The project is run by ``em.simulate`` with its default settings (rtol 1e-6) on both
 backends, the compiled one after a warm-up run (compilation excluded); the peer with its
