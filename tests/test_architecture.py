@@ -32,7 +32,7 @@ LAYERS = [
     ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots", "impact_table",
                   "streaming", "losses"]),
     ("studies", ["sweep", "study", "sweep_plots", "reference_engine", "countermeasures",
-                 "countermeasure_study", "countermeasure_report"]),
+                 "countermeasure_study", "countermeasure_report", "benchmarks"]),
     ("interface", ["viewer", "cli", "__main__"]),
 ]
 

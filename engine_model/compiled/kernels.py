@@ -72,6 +72,14 @@ SAMPLES = np.linspace(0.0, 1.0, 9)[1:]        # integrate._SAMPLES
 # status codes of `integrate` (messages are written by the Python wrapper)
 OK, MAX_STEPS, STEP_FAILED, NON_FINITE, CHATTER, NON_FINITE_RHS, INITIAL_NON_FINITE = range(7)
 ABORTED = 7
+# the loop's work, by kind (the ``tally`` it returns): rejected step attempts, steps held
+# to the free-flight step cap (below max_step), steps whose dense output was built, suspect elements sampled, guard evaluations in the event search
+# (samples and Brent), and the right-hand-side evaluations of the steps, of the dense
+# outputs, at the contact changes (two each: before and after) and at the start
+(T_REJECTED, T_CAPPED, T_DENSE, T_SUSPECT, T_GUARD, T_FEV_STEP, T_FEV_DENSE, T_FEV_EVENT,
+ T_FEV_START) = range(9)
+TALLY_NAMES = ("rejected_steps", "capped_steps", "dense_outputs", "suspect_elements", "guard_evaluations",
+               "fev_steps", "fev_dense", "fev_events", "fev_start")
 
 # --- the packed model: two flat buffers (see pack.py) ----------------------------------
 # I[0:8]: counts; I[8 + k]: where field k starts (in F for the float fields, in I for the
@@ -487,12 +495,27 @@ def select_initial_step(F, I, state, t0, y0, f0, t_bound, max_step, rtol, atol, 
 @njit(cache=True, error_model="numpy", inline="always")
 def stage_input(K, y, h, s, out):
     """out = y + h sum_{r<s} A[s, r] K[r]: the state at which Runge-Kutta stage s is
-    evaluated (scipy's rk_step and _dense_output_impl)."""
+    evaluated (scipy's rk_step and _dense_output_impl). The stages are the outer loop and
+    the components the inner one, so that the inner loop runs over contiguous rows and
+    vectorises; each component still sums its terms in the order r = 0, 1, ..., so the
+    result is bit for bit that of the component-by-component loop."""
+    combine(K, RK_A[s], s, out)
     for i in range(y.shape[0]):
-        acc = 0.0
-        for r in range(s):
-            acc += K[r, i] * RK_A[s, r]
-        out[i] = y[i] + acc * h
+        out[i] = y[i] + out[i] * h
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def combine(K, coef, rows, out):
+    """out = sum_{r < rows} coef[r] K[r] (summed in the order r = 0, 1, ...; starting from
+    +0.0 as a scalar accumulator does)."""
+    n = out.shape[0]
+    for i in range(n):
+        out[i] = 0.0
+    for r in range(rows):
+        c = coef[r]
+        row = K[r]
+        for i in range(n):
+            out[i] += row[i] * c
 
 
 @njit(cache=True, error_model="numpy")
@@ -525,26 +548,23 @@ def dop853_step(F, I, state, t, y, f, h_abs, max_step, t_bound, rtol, atol, K, y
             nfev += 1
             if bad >= 0:
                 return NON_FINITE_RHS, t, h_abs, h, nfev, bad, t + RK_C[s] * h
+        combine(K, RK_B, N_STAGES, y_new)
         for i in range(n):
-            acc = 0.0
-            for r in range(N_STAGES):
-                acc += K[r, i] * RK_B[r]
-            y_new[i] = y[i] + h * acc
+            y_new[i] = y[i] + h * y_new[i]
         bad = rhs(F, I, state, t + h, y_new, K[N_STAGES], w)
         nfev += 1
         if bad >= 0:
             return NON_FINITE_RHS, t, h_abs, h, nfev, bad, t + h
+        # K[N_STAGES + 1], K[N_STAGES + 2]: scratch until dense_prepare fills them
+        err5, err3 = K[N_STAGES + 1], K[N_STAGES + 2]
+        combine(K, RK_E5, N_STAGES + 1, err5)
+        combine(K, RK_E3, N_STAGES + 1, err3)
         e5 = 0.0
         e3 = 0.0
         for i in range(n):
             scale = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-            a5 = 0.0
-            a3 = 0.0
-            for r in range(N_STAGES + 1):
-                a5 += K[r, i] * RK_E5[r]
-                a3 += K[r, i] * RK_E3[r]
-            a5 = a5 / scale
-            a3 = a3 / scale
+            a5 = err5[i] / scale
+            a3 = err3[i] / scale
             e5 += a5 * a5
             e3 += a3 * a3
         n5 = np.sqrt(e5)
@@ -585,17 +605,17 @@ def dense_prepare(F, I, state, t_old, y_old, y, f, h, K, Fd, y_tmp, w):
         nfev += 1
         if bad >= 0:
             return nfev, bad, t_old + RK_C[s] * h
+    for r in range(N_POW - 3):                 # IEEE products commute: RK_D[r, s] K[s, i]
+        row = Fd[3 + r]
+        combine(K, RK_D[r], N_EXT, row)
+        for i in range(n):
+            row[i] = h * row[i]
     for i in range(n):
         delta = y[i] - y_old[i]
         f_old = K[0, i]
         Fd[0, i] = delta
         Fd[1, i] = h * f_old - delta
         Fd[2, i] = 2 * delta - h * (f[i] + f_old)
-        for r in range(N_POW - 3):
-            acc = 0.0
-            for s in range(N_EXT):
-                acc += RK_D[r, s] * K[s, i]
-            Fd[3 + r, i] = h * acc
     return nfev, -1, t_old
 
 
@@ -661,8 +681,9 @@ def dense_guard(F, I, Fd, y_old, t_old, h, t, j, s, which, hyst):
 
 
 @njit(cache=True, error_model="numpy")
-def brent(F, I, Fd, y_old, t_old, h, j, s, which, hyst, xa, xb, fa, fb):
-    """scipy.optimize.brentq (brentq.c) on dense_guard, fa = g(xa), fb = g(xb) given."""
+def brent(F, I, Fd, y_old, t_old, h, j, s, which, hyst, xa, xb, fa, fb, tally):
+    """scipy.optimize.brentq (brentq.c) on dense_guard, fa = g(xa), fb = g(xb) given
+    (tally[T_GUARD] counts its evaluations)."""
     xpre = xa
     xcur = xb
     fpre = fa
@@ -714,15 +735,16 @@ def brent(F, I, Fd, y_old, t_old, h, j, s, which, hyst, xa, xb, fa, fb):
         else:
             xcur += delta if sbis > 0 else -delta
         fcur = dense_guard(F, I, Fd, y_old, t_old, h, xcur, j, s, which, hyst)
+        tally[T_GUARD] += 1
     return xcur
 
 
 @njit(cache=True, error_model="numpy")
-def locate(F, I, state, Fd, y_old, t_old, t_new, h, suspect, extra, n_extra, hyst):
+def locate(F, I, state, Fd, y_old, t_old, t_new, h, suspect, extra, n_extra, hyst, tally):
     """integrate._locate: the earliest guard crossing in (t_old, t_new] (found flag first).
     Each suspect element is sampled on its own grid, the fixed fractions and its own four
     Hermite extrema (extra[4 k: 4 k + 4] for the k-th suspect element), so the cost is
-    linear in the number of suspect elements."""
+    linear in the number of suspect elements. tally counts the suspects and guard evaluations."""
     nm = I[NMESH]
     grid = np.empty(len(SAMPLES) + 4)
     span = t_new - t_old
@@ -733,6 +755,7 @@ def locate(F, I, state, Fd, y_old, t_old, t_new, h, suspect, extra, n_extra, hys
         if not suspect[j]:
             continue
         k += 1
+        tally[T_SUSPECT] += 1
         m = 0
         for i in range(len(SAMPLES) + 4):      # np.unique(concatenate(...)), own extrema
             value = SAMPLES[i] if i < len(SAMPLES) else extra[4 * k + i - len(SAMPLES)]
@@ -759,18 +782,21 @@ def locate(F, I, state, Fd, y_old, t_old, t_new, h, suspect, extra, n_extra, hys
             time = t_old + span * grid[r]
             g1 = dense_guard(F, I, Fd, y_old, t_old, h, time, j, s, 0, hyst)
             g2 = dense_guard(F, I, Fd, y_old, t_old, h, time, j, s, 1, hyst)
+            tally[T_GUARD] += 2
             if g1 >= 0 or g2 >= 0:
                 which = 0 if g1 >= 0 else 1
                 ga = dense_guard(F, I, Fd, y_old, t_old, h, a, j, s, which, hyst)
+                tally[T_GUARD] += 1
                 if ga >= 0:
                     root = a
                 else:
                     gb = g1 if which == 0 else g2
                     root = brent(F, I, Fd, y_old, t_old, h, j, s, which, hyst, a, time, ga,
-                                 gb)
+                                 gb, tally)
                     step = max(abs(root), 1.0) * 4 * EPS
                     while dense_guard(F, I, Fd, y_old, t_old, h, root, j, s, which, hyst) \
                             < 0 and root < time:
+                        tally[T_GUARD] += 1
                         root = min(time, root + step)
                         step *= 2
                 if not found or root < best:
@@ -873,10 +899,11 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     """integrate.integrate in one compiled loop. Returns the recorded samples (buffers and
     their count), the events (t, mesh, from, to, rate; buffer and count), the status, the
     failure's time and index (a mesh for CHATTER, else a joint), the mesh that chattered
-    (-1: none) and the counts nsteps, nfev, segments. ``abort[0]`` set to non-zero by
-    another thread ends the loop before its next step with ABORTED. ``chunk`` > 0: before a
-    step that could fill ``chunk`` samples, the buffers go to SINKS[sink] (hand_out) and
-    the loop goes on with the same state: the results do not depend on it."""
+    (-1: none), the counts nsteps, nfev, segments and the tally of the work by kind
+    (TALLY_NAMES). ``abort[0]`` set to non-zero by another thread ends the loop before its
+    next step with ABORTED. ``chunk`` > 0: before a step that could fill ``chunk`` samples,
+    the buffers go to SINKS[sink] (hand_out) and the loop goes on with the same state: the
+    results do not depend on it."""
     F = borrowed(F_in)                         # the caller owns F_in and I_in
     I = borrowed(I_in)
     nv = I[NV]
@@ -923,6 +950,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     nsteps = 0
     nfev = 0
     segments = 1
+    tally = np.zeros(len(TALLY_NAMES), np.int64)
 
     cur = 0
     kinematics(F, I, t_start, y, w, kin[cur])
@@ -932,9 +960,10 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
                                      I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
     bad = rhs(F, I, state, t_start, y, f_tmp, w)
     nfev += 1
+    tally[T_FEV_START] += 1
     if bad >= 0:                               # integrate.py raises EngineModelError
         return (T, X, XD, S, nrec, E, nev, INITIAL_NON_FINITE, t_start, bad % nv, -1,
-                nsteps, nfev, segments)
+                nsteps, nfev, segments, tally)
     T, X, XD, S, nrec = record(T, X, XD, S, nrec, t_start, y, f_tmp, state)
     fail_mesh = -1
     running = t_end > t_start
@@ -943,12 +972,14 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     if running:                                # new_solver(t_start, x, None)
         bad = rhs(F, I, state, t, y, f, w)
         nfev += 1
+        tally[T_FEV_START] += 1
         t_bad = t
         if bad < 0:
             cap_now = step_cap(F, I, state, kin[cur], cap_fraction, max_step)
             h_abs, bad, t_bad = select_initial_step(F, I, state, t, y, f, t_end, cap_now,
                                                     rtol, atol, y_tmp, f_tmp, w)
             nfev += 1
+            tally[T_FEV_START] += 1
         if bad >= 0:
             status, fail_t, fail_index = NON_FINITE_RHS, t_bad, bad % nv
             running = False
@@ -968,10 +999,15 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         code, t_new, h_abs, h, used, bad, t_bad = dop853_step(
             F, I, state, t, y, f, h_abs, cap_now, t_end, rtol, atol, K, y_new, y_tmp, w)
         nfev += used
+        tally[T_FEV_STEP] += used
         if code == NON_FINITE_RHS:
             status, fail_t, fail_index = NON_FINITE_RHS, t_bad, bad % nv
             break
         nsteps += 1
+        if code == OK:                         # N_STAGES evaluations per attempt
+            tally[T_REJECTED] += used // N_STAGES - 1
+            if cap_now < max_step and abs(h) >= cap_now * (1 - 1e-9):   # t + h - t rounds
+                tally[T_CAPPED] += 1
         if code == STEP_FAILED:
             status = STEP_FAILED
             fail_t = t
@@ -1027,11 +1063,13 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             used, bad, t_bad = dense_prepare(F, I, state, t_old, y_old, y, f, h, K, Fd, y_tmp,
                                              w)
             nfev += used
+            tally[T_DENSE] += 1
+            tally[T_FEV_DENSE] += used
             if bad >= 0:
                 status, fail_t, fail_index = NON_FINITE_RHS, t_bad, bad % nv
                 break
             found, t_e = locate(F, I, state, Fd, y_old, t_old, t, h, suspect, extra, n_extra,
-                                hyst)
+                                hyst, tally)
         if not found:                          # rec.offer
             if spacing > 0 and nrec > 0 and t - T[nrec - 1] < spacing:
                 pend = True
@@ -1047,6 +1085,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         dense_state(Fd, y_old, t_old, h, t_e, x_e)
         bad = rhs(F, I, state, t_e, x_e, f_tmp, w)
         nfev += 1
+        tally[T_FEV_EVENT] += 1
         if bad >= 0:
             status, fail_t, fail_index = NON_FINITE_RHS, t_e, bad % nv
             break
@@ -1080,6 +1119,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         copy(new_state, state)
         bad = rhs(F, I, state, t_e, x_e, f_tmp, w)
         nfev += 1
+        tally[T_FEV_EVENT] += 1
         if bad >= 0:
             status, fail_t, fail_index = NON_FINITE_RHS, t_e, bad % nv
             break
@@ -1091,11 +1131,9 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         if t_e < t_end:                        # new_solver(t_e, x_e, last_h)
             t = t_e
             copy(x_e, y)
-            bad = rhs(F, I, state, t, y, f, w)
-            nfev += 1
-            if bad >= 0:
-                status, fail_t, fail_index = NON_FINITE_RHS, t, bad % nv
-                break
+            # f(t_e, x_e) in the new states is f_tmp, just evaluated (and finite): the same
+            # arguments give the same bits, so the restart's own evaluation is skipped
+            copy(f_tmp, f)
             span = t_end - t
             h_abs = last_h if last_h < span else span
             running = True
@@ -1105,7 +1143,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         T, X, XD, S, nrec = record(T, X, XD, S, nrec, pend_t, pend_x, pend_xd, pend_s)
     touch(owners)
     return (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
-            segments)
+            segments, tally)
 
 
 # --- the cache of these functions follows the physics they inline -------------------------
