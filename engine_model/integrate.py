@@ -21,7 +21,8 @@ Contract (in the manner of scipy's OdeSolver):
    at f, so that both backends name such a run a non-finite acceleration, whichever of the
    two the rounding of the stage sums meets first.
 7. ``abort`` (a numpy int8 array of length 1, or None) is read before every step; another
-   thread sets it to 1 to end the run with status -1 and the message ``ABORTED``.
+   thread sets it to 1 to end the run with status -1 and the message ``ABORTED``. Beside
+   that check the time reached goes into ``progress[0]`` (a float64 array, or None).
 """
 from __future__ import annotations
 
@@ -141,7 +142,8 @@ def unscalable_derivative(f: np.ndarray, x: np.ndarray, nv: int, rtol: float,
 
 
 def integrate(sys: System, t_start: float, t_end: float, settings: SolverSettings,
-              abort: np.ndarray | None = None) -> Trajectory:
+              abort: np.ndarray | None = None,
+              progress: np.ndarray | None = None) -> Trajectory:
     settings.check()
     wall = _time.perf_counter()
     method = METHODS[settings.method]
@@ -194,6 +196,8 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
             if nsteps >= settings.max_steps:
                 status, message = -1, f"more than {settings.max_steps} steps"
                 break
+            if progress is not None:
+                progress[0] = solver.t
             if abort is not None and abort[0]:
                 status, message = -1, ABORTED.format(t=solver.t)
                 aborted_at = float(solver.t)
@@ -270,6 +274,8 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
         message = (f"non-finite acceleration at t = {exc.t:.9g} s (joint "
                    f"'{sys.joint_names[exc.index % sys.nv]}')")
     rec.flush()
+    if progress is not None and rec.t:
+        progress[0] = rec.t[-1]
     ev = np.array(events, dtype=float).reshape(-1, 5)
     stats = dict(nsteps=nsteps, nfev=rhs.nfev, segments=segments, contact_changes=len(events),
                  wall_time=_time.perf_counter() - wall, settings=asdict(settings),

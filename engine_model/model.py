@@ -387,11 +387,11 @@ class GearTrain:
         return self.replace(loads=tuple(l.with_phase(phase_deg) if l.name == load else l
                                         for l in self.loads))
 
-    def with_speed(self, speed_rpm: float) -> "GearTrain":
+    def with_speed(self, speed_rpm: float, read_tables: bool = True) -> "GearTrain":
         """The same train with its (single) drive at ``speed_rpm`` (rev/min, the sign of the
         file's drive speed kept) and every initial velocity scaled by the same ratio; the
         ``{rpm}`` tables are read for the new speed by the reader that made this description
-        (``speed_tables``)."""
+        (``speed_tables``), unless ``read_tables`` is False (a run-up reads its own)."""
         if len(self.drives) != 1:
             raise EngineModelError(f"model '{self.name}': a speed needs exactly one "
                                    f"<em:drive>, the model has {len(self.drives)}")
@@ -413,6 +413,9 @@ class GearTrain:
             files[reference] = digest
             return found
         drive = dataclasses.replace(drive, speed=float(new))
+        if not read_tables:
+            return self.replace(drives=(drive,), initial_velocity=tuple(
+                (n, v * ratio) for n, v in self.initial_velocity))
         if drive.file_template:
             drive = dataclasses.replace(drive, table=table(drive.file_template, "drive"))
         loads = tuple(dataclasses.replace(load, table=table(load.file_template, "load"))

@@ -21,8 +21,8 @@ from .run import Run, RunParameters, SolverStatistics
 FORMAT = "engine_model.run"
 FORMAT_VERSION = 2      # 2: the element parameters (RunParameters); 1 is still read
 META_KEYS = ("model_name", "model_path", "model_file", "model_sha256", "package_version",
-             "referenced_files", "window", "speed_rpm")
-_JSON_META = ("referenced_files", "window")
+             "referenced_files", "window", "speed_rpm", "run_up")
+_JSON_META = ("referenced_files", "window", "run_up")
 _V1_PARAMETERS = ("omega_nominal", "mesh_stiffness", "mesh_damping", "mesh_law", "mesh_kind")
 
 _PARAMETERS = {  # name: (RunParameters attribute, dim, units, description)
@@ -58,6 +58,11 @@ _SERIES = {  # name: (Run attribute, dims, units, description)
     "event_after": ("event_after", ("event",), "1", "contact state after"),
     "event_velocity": ("event_velocity", ("event",), "m/s", "deflection rate at the change"),
     "mesh_half_backlash": ("mesh_half_backlash", ("mesh",), "m", "half the total backlash"),
+}
+# written when the run has them, read when the file has them (older files do not)
+_OPTIONAL_SERIES = {
+    "drive_speed": ("drive_speed_rpm", ("time",), "rpm",
+                    "the drive's mean speed n(t): constant, or a run-up's ramp"),
 }
 
 
@@ -101,7 +106,9 @@ def _write(f, run: Run) -> None:
     f["time"].attrs["units"] = "s"
     f.create_dataset("joint_unit", data=_strings(run.joint_units))
     f["joint_unit"].dims[0].attach_scale(scales["joint"])
-    for name, (attr, dim_names, units, text) in _SERIES.items():
+    optional = {name: spec for name, spec in _OPTIONAL_SERIES.items()
+                if np.asarray(getattr(run, spec[0])).size}
+    for name, (attr, dim_names, units, text) in {**_SERIES, **optional}.items():
         data = np.asarray(getattr(run, attr))
         if data.ndim != len(dim_names):
             data = data.reshape(tuple(len(dims[d]) for d in dim_names))
@@ -196,6 +203,8 @@ def load_run(path: str | Path) -> Run:
             def text(name):
                 return tuple(s.decode() if isinstance(s, bytes) else str(s) for s in f[name][()])
             fields = {attr: np.asarray(f[name][()]) for name, (attr, *_ ) in _SERIES.items()}
+            fields.update({attr: np.asarray(f[name][()], float) for name, (attr, *_)
+                           in _OPTIONAL_SERIES.items() if name in f})
             meta = {}
             for key in META_KEYS:
                 if key in f.attrs:

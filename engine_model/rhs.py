@@ -1,7 +1,8 @@
 """The right-hand side of the hybrid system on flat arrays, for fixed contact states.
 
 State x = [phi (nv), w (nv), W_in, W_diss]: deviations from the nominal motion
-(q = q0 + omega_nom t + phi, v = omega_nom + w), the work done on the train by loads and
+(q = q0 + omega_nom tau + phi, v = omega_nom r + w, with tau = t and r = 1 but in a run-up,
+where they follow the ramp: physics/loads.py ramp_clock), the work done on the train by loads and
 drives, and the energy its dampers took out. A driven joint's velocity follows its table;
 its slot in w is unused and stays 0. Every function accepts one state (nstate,) or a batch
 (n, nstate) so that the same formulas serve the integrator and the post-processing.
@@ -15,7 +16,7 @@ import numpy as np
 
 from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipated_power,
                               contact_force, select_flank, spring_force, stiffness_variation_force)
-from .physics.loads import drive_motion, load_torques
+from .physics.loads import drive_motion, load_torques, ramp_clock
 from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .kinematics import Kinematics
 from .system import System
@@ -76,17 +77,18 @@ def stiffness_factors(sys: System, q: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
     nv = sys.nv
-    t = np.asarray(t, float)[..., None]
+    time = np.asarray(t, float)
+    tau, ratio, _ = ramp_clock(sys.ramp, time[..., None])
     phi, w = x[..., :nv], x[..., nv:2 * nv]
-    q = sys.q0 + sys.omega_nominal * t + phi
-    v = sys.omega_nominal + w
+    q = sys.q0 + sys.omega_nominal * tau + phi
+    v = sys.omega_nominal * ratio + w
     if len(sys.drive_dof):
-        vd, _ = drive_motion(sys, q)
+        vd, _ = drive_motion(sys, q, time)
         v[..., sys.drive_dof] = vd
     lay = _layout(sys)
-    d = phi @ sys.mesh_jacobian.T + lay.offset + sys.mesh_drift * t
+    d = phi @ sys.mesh_jacobian.T + lay.offset + sys.mesh_drift * tau
     rate = v @ sys.mesh_jacobian.T
-    d_back = phi @ sys.mesh_jacobian_back.T + lay.offset_back + sys.mesh_drift_back * t
+    d_back = phi @ sys.mesh_jacobian_back.T + lay.offset_back + sys.mesh_drift_back * tau
     rate_back = v @ sys.mesh_jacobian_back.T
     slope = np.zeros(d.shape)
     for j in lay.cams:
@@ -195,7 +197,7 @@ class RightHandSide:
         if not len(sys.drive_dof):
             a = Q @ (sys.mass_inverse.T if sys.constant_mass else np.linalg.inv(M).T)
             return a, np.zeros(Q.shape[:-1] + (0,))
-        _, a_p = drive_motion(sys, k.q)
+        _, a_p = drive_motion(sys, k.q, t)
         f, p = sys.free_dof, sys.drive_dof
         a = np.empty_like(Q)
         a[..., p] = a_p
@@ -213,9 +215,10 @@ class RightHandSide:
         k, F, Q, p_load, p_diss = self.forces(t, x)
         a, tau_drive = self.accelerations(t, x, k, Q)
         nv = sys.nv
+        _, ratio, ratio_rate = ramp_clock(sys.ramp, np.asarray(t, float)[..., None])
         dx = np.empty_like(x)
-        dx[..., :nv] = k.v - sys.omega_nominal
-        dx[..., nv:2 * nv] = a
+        dx[..., :nv] = k.v - sys.omega_nominal * ratio
+        dx[..., nv:2 * nv] = a - sys.omega_nominal * ratio_rate
         dx[..., nv + sys.drive_dof] = 0.0
         dx[..., 2 * nv] = p_load + np.sum(tau_drive * k.v[..., sys.drive_dof], axis=-1)
         dx[..., 2 * nv + 1] = p_diss

@@ -157,6 +157,8 @@ class Run:
     failed_mesh: str | None = None
     stats: SolverStatistics = field(default_factory=SolverStatistics)
     meta: dict = field(default_factory=dict)    # provenance: model, version, window, speed
+    drive_speed_rpm: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (nt,) the
+    # drive's mean speed n(t) (rpm): constant, or a run-up's ramp; empty without one drive
 
     @property
     def success(self) -> bool:

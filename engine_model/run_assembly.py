@@ -11,7 +11,7 @@ import numpy as np
 from .integrate import Trajectory
 from .model import GearTrain
 from .physics.contact import contact_potential_energy
-from .physics.loads import drive_motion, load_torques
+from .physics.loads import drive_motion, load_torques, ramp_clock
 from .rhs import RightHandSide, element_forces, kinematics
 from .run import Run, RunParameters, SolverStatistics
 from .system import System
@@ -54,9 +54,10 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
     nv = sys.nv
     k = kinematics(sys, traj.t, traj.x)
     F, _, f, _, d, rate = element_forces(sys, traj.state, k)
-    a = traj.xdot[:, nv:2 * nv].copy()
+    _, ratio, ratio_rate = ramp_clock(sys.ramp, traj.t)
+    a = traj.xdot[:, nv:2 * nv] + sys.omega_nominal * ratio_rate[:, None]   # d(omega r + w)/dt
     if len(sys.drive_dof):
-        a[:, sys.drive_dof] = drive_motion(sys, k.q)[1]
+        a[:, sys.drive_dof] = drive_motion(sys, k.q, traj.t)[1]
     if sys.constant_mass:
         kinetic = 0.5 * np.sum((k.v @ sys.mass_matrix) * k.v, axis=1)
     else:
@@ -88,4 +89,6 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
         potential_energy=potential, parameters=run_parameters(model, sys),
         load_names=sys.load_names, load_torques=load_torques(sys, k.q, traj.t),
         status=traj.status, message=traj.message, failed_mesh=traj.failed_mesh,
-        stats=SolverStatistics.from_dict(traj.stats), meta=meta)
+        stats=SolverStatistics.from_dict(traj.stats), meta=meta,
+        drive_speed_rpm=(abs(sys.drive_speed[0]) * 30 / np.pi * ratio
+                         if len(sys.drive_dof) == 1 else np.zeros(0)))

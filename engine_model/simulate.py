@@ -36,15 +36,21 @@ def resolve_backend(backend: str, method: str = "DOP853") -> str:
 def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0.0,
              rtol: float = 1e-6, atol: float | None = None, method: str = "DOP853",
              max_step: float = np.inf, backend: str = "auto", check: bool = True,
-             speed_rpm: float | None = None, cycles: float | None = None, settle: float = 0.0,
+             speed_rpm: float | tuple[float, float] | None = None,
+             duration: float | None = None, cycles: float | None = None, settle: float = 0.0,
              window: tuple[float, float] | None = None, record: str = "all",
-             initial: str = "file", time_limit: float | None = None, **settings) -> Run:
+             initial: str = "file", time_limit: float | None = None, progress=False,
+             **settings) -> Run:
     """Integrate ``model`` from ``t_start`` to ``t_end`` (s) and return a Run.
 
     For engine models (one drive): ``speed_rpm`` runs the drive at that speed (its {rpm}
     tables read for it), and ``cycles``/``settle`` give t_end = (settle + cycles) engine
     cycles of two drive revolutions each; ``run.meta["window"]`` is then the measured part
-    (after ``settle`` cycles). Otherwise ``window`` (t0, t1) in s may name the measured part
+    (after ``settle`` cycles). ``speed_rpm=(n0, n1)`` with ``duration`` S (s) is a run-up
+    (a run-down when n0 > n1): the drive's mean speed ramps linearly from n0 to n1 over
+    t_start .. t_start + S, its and the loads' {rpm} tables interpolated in speed between
+    the speeds they exist for (engine_model/runup.py; ``run.meta["run_up"]`` says which,
+    ``run.drive_speed_rpm`` is n(t)). Otherwise ``window`` (t0, t1) in s may name the measured part
     (default: the whole run). ``initial``: "file" (the default) starts from the model's
     ``<em:initial>`` positions and velocities; "static" from the static equilibrium of the
     free joints at t_start under the loads' cycle means, drives held, meshes on the flank
@@ -62,14 +68,31 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     ``check`` a failed run raises SolverError; otherwise the partial Run is returned with
     ``status == -1`` and its message. ``time_limit`` (wall seconds of the integration) ends
     it before the next step after that time, on either backend, with the message
-    "time limit of T s exceeded at t = ... s".
+    "time limit of T s exceeded at t = ... s". ``progress``: True (stderr) or a text
+    stream shows a progress bar of the simulated time (tqdm, read from the loop's clock).
     """
     from .errors import EngineModelError, SolverError
     if time_limit is not None and (isinstance(time_limit, bool) or not (
             isinstance(time_limit, numbers.Real) and 0 < time_limit < np.inf)):
         raise EngineModelError(f"time_limit must be a positive finite number of seconds, "
                                f"got {time_limit!r}")
-    if speed_rpm is not None:
+    run_up = None
+    if isinstance(speed_rpm, (tuple, list)):
+        from .runup import RunUp
+        if len(speed_rpm) != 2:
+            raise EngineModelError(f"a run-up's speed_rpm is (start, end) in rpm, got "
+                                   f"{speed_rpm!r}")
+        if cycles is not None or t_end is not None:
+            raise EngineModelError("a run-up lasts its duration: give duration (s), not "
+                                   "t_end or cycles")
+        if duration is None:
+            raise EngineModelError("a run-up needs duration (s)")
+        run_up = RunUp(*speed_rpm, duration)
+        t_end = t_start + run_up.duration
+    elif duration is not None:
+        raise EngineModelError("duration goes with a run-up, speed_rpm=(start, end); give "
+                               "t_end for a run at one speed")
+    elif speed_rpm is not None:
         model = model.with_speed(speed_rpm)
     if cycles is not None:
         if t_end is not None:
@@ -95,7 +118,11 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     backend = resolve_backend(backend, method)
     if record not in RECORDS:
         raise EngineModelError(f"unknown record '{record}'; choose one of {', '.join(RECORDS)}")
-    sys = build_system(model)
+    if run_up is not None:
+        from .runup import ramped, speed_note
+        model, sys, grid = ramped(model, run_up, build_system, float(t_start))
+    else:
+        sys = build_system(model)
     if initial == "static":              # engine_model/equilibrium.py
         from .equilibrium import static_start
         sys = static_start(sys, float(t_start))
@@ -107,8 +134,8 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
         from .compiled import integrate_compiled as integrator
     else:
         integrator = integrate
-    with abort_after(time_limit) as abort:
-        traj = integrator(sys, float(t_start), float(t_end), options, abort)
+    with abort_after(time_limit) as abort, progress_bar(progress, t_start, t_end) as clock:
+        traj = integrator(sys, float(t_start), float(t_end), options, abort, clock)
     traj.stats.setdefault("backend", "scipy")
     if "aborted_at" in traj.stats:
         traj.message = (f"time limit of {time_limit:g} s exceeded at t = "
@@ -117,7 +144,13 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
         traj = trim(traj, window[0])
     run = assemble_run(model, sys, traj)
     run.meta["window"] = list(window) if window else [float(t_start), float(t_end)]
-    run.meta["speed_rpm"] = model.speed_rpm
+    run.meta["speed_rpm"] = model.speed_rpm if run_up is None else None
+    if run_up is not None:
+        run.meta["run_up"] = dict(start_rpm=float(run_up.start_rpm),
+                                  end_rpm=float(run_up.end_rpm),
+                                  duration=float(run_up.duration), t_start=float(t_start),
+                                  speed_tables_rpm=[int(g) for g in grid],
+                                  note=speed_note(grid))
     if check and run.status != 0:
         raise SolverError(traj.message, None, None)
     return run
@@ -138,6 +171,39 @@ def abort_after(seconds: float | None):
     finally:
         if timer is not None:
             timer.cancel()
+
+
+@contextlib.contextmanager
+def progress_bar(show, t_start: float, t_end: float):
+    """A float64[1] clock the integrators write the time reached into (integrate.py
+    principle 7) and, when ``show`` (True: stderr, or a text stream), a tqdm bar of the
+    simulated time that a thread updates from it (the compiled loop runs without the GIL,
+    so the loop cannot call the bar)."""
+    clock = np.full(1, float(t_start))
+    if not show:
+        yield clock
+        return
+    import sys as _sys
+
+    from tqdm import tqdm
+    span = float(t_end) - float(t_start)
+    bar = tqdm(total=span, file=_sys.stderr if show is True else show, desc="simulate",
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s simulated "
+               "[{elapsed}<{remaining}]", mininterval=0.5)
+    done = threading.Event()
+
+    def follow():
+        while not done.wait(0.25):
+            bar.update(min(float(clock[0]) - t_start, span) - bar.n)
+    thread = threading.Thread(target=follow, daemon=True)
+    thread.start()
+    try:
+        yield clock
+    finally:
+        done.set()
+        thread.join()
+        bar.update(min(float(clock[0]) - t_start, span) - bar.n)
+        bar.close()
 
 
 def continued(sys, run: Run, t_start: float):

@@ -15,7 +15,7 @@ with every mesh), so micrometre deflections are not lost on angles that grow by 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -94,6 +94,12 @@ class System:
     urdf: str
     gravity: tuple[float, float, float]
     bodies: BodyTree                  # what the Pinocchio model is built from
+    # a run-up (engine_model/runup.py, physics/loads.py): (t0 s, duration s, n1/n0, n0 rpm),
+    # duration 0: none; the {rpm} tables per speed of the grid (rpm), None where constant
+    ramp: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0, 0.0]))
+    speed_grid: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    drive_speed_tables: tuple = ()    # per drive: ((knots, coefficients) per grid speed)
+    load_speed_tables: tuple = ()     # per load: the same
 
     @property
     def nstate(self) -> int:

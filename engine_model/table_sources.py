@@ -66,11 +66,7 @@ class SpeedTables:
         reference = template.replace("{rpm}", rpm_text(rpm))
         real = resolve_reference(reference, path, None, f"{kind} table", self.allow_outside)
         if not real.is_file():
-            folder = real.parent
-            head, _, tail = Path(template).name.partition("{rpm}")
-            found = sorted(folder.glob(head + "*" + tail)) if folder.is_dir() else []
-            speeds = sorted(int(m) for f in found
-                            if (m := f.name[len(head):len(f.name) - len(tail)]).isdigit())
+            speeds = self.speeds(template, kind)
             have = (f" (tables exist for {', '.join(str(x) for x in speeds)} rpm)"
                     if speeds else "")
             raise ModelError(f"no {kind} table for {rpm_text(rpm)} rpm: '{reference}' not "
@@ -78,3 +74,12 @@ class SpeedTables:
         columns = DRIVE_COLUMNS if kind == "drive" else LOAD_COLUMNS
         table = read_periodic_table(real, columns, os.path.normpath(path.parent / reference))
         return reference, table, table.sha256
+
+    def speeds(self, template: str, kind: str) -> list[int]:
+        """The speeds (rpm, ascending) that ``template``'s files exist for."""
+        real = resolve_reference(template.replace("{rpm}", "0"), Path(self.model_path), None,
+                                 f"{kind} table", self.allow_outside)
+        head, _, tail = Path(template).name.partition("{rpm}")
+        found = sorted(real.parent.glob(head + "*" + tail)) if real.parent.is_dir() else []
+        return sorted(int(m) for f in found
+                      if (m := f.name[len(head):len(f.name) - len(tail)]).isdigit())

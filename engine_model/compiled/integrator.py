@@ -29,20 +29,27 @@ _EPS = np.finfo(float).eps
 
 
 def integrate_compiled(sys: System, t_start: float, t_end: float, settings: SolverSettings,
-                       abort: np.ndarray | None = None) -> Trajectory:
+                       abort: np.ndarray | None = None,
+                       progress: np.ndarray | None = None) -> Trajectory:
     """Integrate ``sys`` from ``t_start`` to ``t_end`` (s) as integrate.integrate does;
-    ``abort`` as there (a numpy int8 array of length 1 that another thread may set to 1:
-    the compiled loop runs without the GIL, so only such a flag can stop it)."""
+    ``abort`` and ``progress`` as there (a numpy int8 array of length 1 that another thread
+    may set to 1: the compiled loop runs without the GIL, so only such a flag can stop it;
+    a float64 array of length 1 the loop writes the time reached into)."""
     settings.check()
     if abort is None:
         abort = np.zeros(1, np.int8)
     elif not (isinstance(abort, np.ndarray) and abort.dtype == np.int8 and abort.shape == (1,)):
         raise EngineModelError("abort must be a numpy int8 array of length 1")
+    if progress is None:
+        progress = np.zeros(1)
+    elif not (isinstance(progress, np.ndarray) and progress.dtype == np.float64
+              and progress.shape == (1,)):
+        raise EngineModelError("progress must be a numpy float64 array of length 1")
     if settings.method != "DOP853":
         raise EngineModelError(f"the compiled backend supports method 'DOP853' only, got "
                                f"'{settings.method}'; use backend 'scipy' for other methods")
     if not sys.constant_mass:
-        traj = integrate(sys, t_start, t_end, settings, abort)
+        traj = integrate(sys, t_start, t_end, settings, abort, progress)
         traj.stats["backend"] = FALLBACK_NOTE
         return traj
     wall = _time.perf_counter()
@@ -66,7 +73,8 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
         F, I, np.ascontiguousarray(sys.initial_state(), dtype=np.float64),
         float(t_start), float(t_end), float(rtol), float(atol), float(settings.max_step),
         float(h_hyst), float(settings.step_cap_fraction), int(settings.chatter_limit),
-        float(settings.chatter_window), int(settings.max_steps), float(spacing), abort)
+        float(settings.chatter_window), int(settings.max_steps), float(spacing), abort,
+        progress)
     if status == kernels.INITIAL_NON_FINITE:
         raise EngineModelError(f"the initial state gives a non-finite acceleration "
                                f"(joint '{sys.joint_names[fail_index]}')")

@@ -41,7 +41,8 @@ from ..physics.contact import (backlash_damping_force_jit, cam_lift_jit,
                                contact_dissipated_power_jit,
                                contact_force_jit, guards_jit, stiffness_variation_force_jit)
 from ..physics.contact import contact_state_jit as contact_state
-from ..physics.loads import drive_motion_jit, harmonic_value_jit
+from ..physics.loads import (drive_motion_jit, harmonic_value_jit, ramp_clock_jit,
+                             speed_blend_jit, speed_weight_jit)
 from ..physics.tables import hermite_extremes_jit as hermite_extremes
 from ..physics.tables import periodic_spline_jit
 
@@ -76,30 +77,32 @@ ABORTED = 7
 # I[0:8]: counts; I[8 + k]: where field k starts (in F for the float fields, in I for the
 # int fields). Two plain arrays, not a tuple of fifty: every call passes two references,
 # and one compiled specialisation serves every model.
-NV, NMESH, NFREE, NDRIVE, NSPRING, NLOAD, NTABCOL = range(7)
+NV, NMESH, NFREE, NDRIVE, NSPRING, NLOAD, NTABCOL, NGRID = range(8)
 HEADER = 8
 FLOAT_FIELDS = ("q0", "omega", "gravity", "minv_val", "mfp_val", "mp_val", "g_val", "gb_val",
                 "offset", "offset_back", "drift", "drift_back", "stiffness", "damping", "half",
                 "margin", "cam_scale", "cam_phase", "spring_k", "spring_c", "spring_p",
                 "load_torque", "load_scale", "load_phase", "harm", "drive_speed",
-                "drive_scale", "tab_knots", "tab_coef", "damping_apart")
+                "drive_scale", "tab_knots", "tab_coef", "damping_apart", "ramp", "speed_grid")
 INT_FIELDS = ("free_dof", "minv_ptr", "minv_idx", "mfp_ptr", "mfp_idx", "mp_ptr", "mp_idx",
               "g_ptr", "g_idx", "gb_ptr", "gb_idx", "law", "switching", "two_sided", "cam_dof",
               "cam_tab", "kvar_dof", "kvar_tab", "spring_dof", "load_dof", "load_angle_dof",
               "load_kind", "load_tab", "harm_ptr", "drive_dof", "drive_tab", "tab_nint",
-              "tab_kstart", "tab_cstart", "drive_flank")
+              "tab_kstart", "tab_cstart", "drive_flank", "drive_ntab", "load_ntab")
 (Q0, OMEGA, GRAVITY, MINV_VAL, MFP_VAL, MP_VAL, G_VAL, GB_VAL, OFFSET, OFFSET_BACK, DRIFT,
  DRIFT_BACK, STIFFNESS, DAMPING, HALF) = range(8, 23)
 (MARGIN, CAM_SCALE, CAM_PHASE, SPRING_K, SPRING_C, SPRING_P, LOAD_TORQUE, LOAD_SCALE,
  LOAD_PHASE, HARM, DRIVE_SPEED, DRIVE_SCALE, TAB_KNOTS, TAB_COEF, DAMPING_APART) = range(23, 38)
+RAMP, SPEED_GRID = range(38, 40)
 (FREE_DOF, MINV_PTR, MINV_IDX, MFP_PTR, MFP_IDX, MP_PTR, MP_IDX, G_PTR, G_IDX, GB_PTR, GB_IDX,
- LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(38, 53)
+ LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(40, 55)
 (CAM_TAB, KVAR_DOF, KVAR_TAB, SPRING_DOF, LOAD_DOF, LOAD_ANGLE_DOF, LOAD_KIND, LOAD_TAB,
- HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK) = range(53, 68)
-N_HEADER = 68
+ HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK) = range(55, 70)
+DRIVE_NTAB, LOAD_NTAB = range(70, 72)   # tables per drive / load: the grid's, or 1
+N_HEADER = 72
 
-assert (DAMPING_APART == HEADER + len(FLOAT_FIELDS) - 1
-        and DRIVE_FLANK == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
+assert (SPEED_GRID == HEADER + len(FLOAT_FIELDS) - 1
+        and LOAD_NTAB == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
 
 # rows of the work array: q, v, generalized force Q, F G, accelerations, then per element
 # force, spring force, deflection, rate, cam slope, stiffness-factor slope; drive
@@ -158,24 +161,50 @@ def spline(F, I, tab, theta):
     return periodic_spline_jit(F, ks, n, F, cs, theta)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def speed_spline(F, I, tab, ntab, g, alpha, theta):
+    """Value, slope and dvalue/dalpha of a table given per speed of the run-up's grid
+    (``ntab`` tables from ``tab``; g, alpha from speed_weight_jit), or of one table."""
+    value, slope = spline(F, I, tab + (g if ntab > 1 else 0), theta)
+    if ntab < 2:
+        return value, slope, 0.0
+    value_next, slope_next = spline(F, I, tab + g + 1, theta)
+    blended, blended_slope = speed_blend_jit(value, slope, value_next, slope_next, alpha)
+    return blended, blended_slope, value_next - value
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def clock(F, I, t):
+    """The ramp at t (physics.loads): nominal time, speed ratio, its rate, grid interval,
+    weight and dweight/dt."""
+    o = I[RAMP]
+    tau, r, rate = ramp_clock_jit(F[o], F[o + 1], F[o + 2], t)
+    g, alpha, per_rpm = speed_weight_jit(F, I[SPEED_GRID], I[NGRID], F[o + 3] * r)
+    return tau, r, rate, g, alpha, per_rpm * F[o + 3] * rate
+
+
 # --- kinematics and the right-hand side -------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def joint_motion(F, I, t, x, w):
-    """q and v of every joint into the work rows W_Q, W_V (drives follow their tables)."""
+    """q and v of every joint into the work rows W_Q, W_V (drives follow their tables);
+    returns the nominal time tau (t but in a run-up)."""
     nv = I[NV]
     oq0 = I[Q0]
     om = I[OMEGA]
+    tau, r, rate, g, alpha, alpha_rate = clock(F, I, t)
     for i in range(nv):
-        w[W_Q, i] = F[oq0 + i] + F[om + i] * t + x[i]
-        w[W_V, i] = F[om + i] + x[nv + i]
+        w[W_Q, i] = F[oq0 + i] + F[om + i] * tau + x[i]
+        w[W_V, i] = F[om + i] * r + x[nv + i]
     for p in range(I[NDRIVE]):
         dof = I[I[DRIVE_DOF] + p]
-        speed = F[I[DRIVE_SPEED] + p]
+        value = 0.0
         tab = I[I[DRIVE_TAB] + p]
         if tab >= 0:
-            value, _ = spline(F, I, tab, w[W_Q, dof])
-            speed, _ = drive_motion_jit(speed, F[I[DRIVE_SCALE] + p], value, 0.0)
+            value, _, _ = speed_spline(F, I, tab, I[I[DRIVE_NTAB] + p], g, alpha, w[W_Q, dof])
+        speed, _ = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, 0.0,
+                                    r, 0.0, 0.0)
         w[W_V, dof] = speed
+    return tau
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -190,8 +219,8 @@ def flank_row(F, I, j, back):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def element_motion(F, I, j, back, t, x, w):
-    """Deflection, rate and cam slope of contact element j on one flank (joint_motion
-    must have filled W_Q, W_V for the same t, x)."""
+    """Deflection, rate and cam slope of contact element j on one flank at nominal time t
+    (joint_motion must have filled W_Q, W_V for the same time and x)."""
     ptr, idx, val, offset, drift = flank_row(F, I, j, back)
     d = 0.0
     rate = 0.0
@@ -215,10 +244,10 @@ def element_motion(F, I, j, back, t, x, w):
 def kinematics(F, I, t, x, w, out):
     """out[0] d, out[1] d_back, out[2] rate, out[3] rate_back of every element (rhs.py
     `kinematics`)."""
-    joint_motion(F, I, t, x, w)
+    tau = joint_motion(F, I, t, x, w)
     for j in range(I[NMESH]):
         for flank in range(2):                 # 0 drive, 1 back
-            d, r, _ = element_motion(F, I, j, flank == 1, t, x, w)
+            d, r, _ = element_motion(F, I, j, flank == 1, tau, x, w)
             out[flank, j] = d
             out[2 + flank, j] = r
 
@@ -230,7 +259,8 @@ def rhs(F, I, state, t, x, out, w):
     non-finite generalized force, else the first non-finite entry of f."""
     nv = I[NV]
     nm = I[NMESH]
-    joint_motion(F, I, t, x, w)
+    t_nom = joint_motion(F, I, t, x, w)
+    _, ratio, ratio_rate, g, alpha, alpha_rate = clock(F, I, t)
     # element forces (field offsets read once: stores into w may alias I for the compiler)
     ohalf = I[HALF]
     ostiff = I[STIFFNESS]
@@ -241,7 +271,7 @@ def rhs(F, I, state, t, x, out, w):
     oapart = I[DAMPING_APART]
     for j in range(nm):
         s = state[j]
-        d, rate, slope = element_motion(F, I, j, s < 0, t, x, w)
+        d, rate, slope = element_motion(F, I, j, s < 0, t_nom, x, w)
         f = 1.0
         f_slope = 0.0
         kvar = I[okvar + j]
@@ -299,7 +329,7 @@ def rhs(F, I, state, t, x, out, w):
         theta = w[W_Q, I[oangle + l]] - F[ophase + l]
         kind = I[okind + l]
         if kind == 1:
-            value, _ = spline(F, I, I[otab + l], theta)
+            value, _, _ = speed_spline(F, I, I[otab + l], I[I[LOAD_NTAB] + l], g, alpha, theta)
         elif kind == 2:
             value = harmonic_value_jit(F[otorque + l], F, I[HARM], I[I[HARM_PTR] + l],
                                        I[I[HARM_PTR] + l + 1], theta, t)
@@ -313,11 +343,13 @@ def rhs(F, I, state, t, x, out, w):
     nd = I[NDRIVE]
     for p in range(nd):
         dof = I[I[DRIVE_DOF] + p]
-        a_p = 0.0
+        value, s, step = 0.0, 0.0, 0.0
         tab = I[I[DRIVE_TAB] + p]
         if tab >= 0:
-            value, s = spline(F, I, tab, w[W_Q, dof])
-            _, a_p = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, s)
+            value, s, step = speed_spline(F, I, tab, I[I[DRIVE_NTAB] + p], g, alpha,
+                                          w[W_Q, dof])
+        _, a_p = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, s,
+                                  ratio, ratio_rate, step * alpha_rate)
         w[W_AP, p] = a_p
         w[W_A, dof] = a_p
     nf = I[NFREE]
@@ -348,8 +380,8 @@ def rhs(F, I, state, t, x, out, w):
         p_drive += (acc - w[W_GQ, dof]) * w[W_V, dof]
     om = I[OMEGA]
     for i in range(nv):
-        out[i] = w[W_V, i] - F[om + i]
-        out[nv + i] = w[W_A, i]
+        out[i] = w[W_V, i] - F[om + i] * ratio
+        out[nv + i] = w[W_A, i] - F[om + i] * ratio_rate
     for p in range(nd):
         out[nv + I[I[DRIVE_DOF] + p]] = 0.0
     out[2 * nv] = p_load + p_drive
@@ -581,13 +613,14 @@ def dense_deflection(F, I, Fd, y_old, t_old, h, t, j, back):
     components it needs are interpolated)."""
     xf = (t - t_old) / h
     ptr, idx, val, offset, drift = flank_row(F, I, j, back)
+    tau, _, _, _, _, _ = clock(F, I, t)
     d = 0.0
     for k in range(I[ptr + j], I[ptr + j + 1]):
         d += dense_component(Fd, y_old, xf, I[idx + k]) * F[val + k]
-    d = d + offset + drift * t
+    d = d + offset + drift * tau
     cam = I[I[CAM_DOF] + j]
     if cam >= 0:
-        q = F[I[Q0] + cam] + F[I[OMEGA] + cam] * t + dense_component(Fd, y_old, xf, cam)
+        q = F[I[Q0] + cam] + F[I[OMEGA] + cam] * tau + dense_component(Fd, y_old, xf, cam)
         value, _ = spline(F, I, I[I[CAM_TAB] + j], q - F[I[CAM_PHASE] + j])
         lift, _, _ = cam_lift_jit(F[I[CAM_SCALE] + j], value, 0.0, 0.0)
         d += lift
@@ -794,12 +827,13 @@ def unscalable_derivative(f, y, nv, rtol, atol):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fraction,
-              chatter_limit, chatter_window, max_steps, spacing, abort):
+              chatter_limit, chatter_window, max_steps, spacing, abort, progress):
     """integrate.integrate in one compiled loop. Returns the recorded samples (buffers and
     their count), the events (t, mesh, from, to, rate; buffer and count), the status, the
     failure's time and index (a mesh for CHATTER, else a joint), the mesh that chattered
     (-1: none) and the counts nsteps, nfev, segments. ``abort[0]`` set to non-zero by
-    another thread ends the loop before its next step with ABORTED."""
+    another thread ends the loop before its next step with ABORTED; ``progress[0]`` is the
+    time reached, written beside that check (a progress bar's thread reads it)."""
     F = borrowed(F_in)                         # the caller owns F_in and I_in
     I = borrowed(I_in)
     nv = I[NV]
@@ -879,6 +913,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         if nsteps >= max_steps:
             status = MAX_STEPS
             break
+        progress[0] = t
         if abort[0] != 0:
             status = ABORTED
             fail_t = t
@@ -1024,6 +1059,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             running = False
     if pend and (nrec == 0 or pend_t > T[nrec - 1]):   # rec.flush
         T, X, XD, S, nrec = record(T, X, XD, S, nrec, pend_t, pend_x, pend_xd, pend_s)
+    progress[0] = t
     touch(owners)
     return (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
             segments)

@@ -15,7 +15,8 @@ Periodic tables (loads, drive speeds, cams, stiffness variation) are concatenate
 ``i`` has ``tab_nint[i]`` intervals, knots from ``tab_kstart[i]`` (within ``tab_knots``) and
 coefficients of interval ``c = tab_cstart[i] + k`` at ``tab_coef[4 c: 4 c + 4]``, highest
 power first as in tables.py. Harmonics are rows of 4 (order or Hz, amplitude, phase,
-in_time) at ``harm[4 r: 4 r + 4]``.
+in_time) at ``harm[4 r: 4 r + 4]``. In a run-up a drive's or load's {rpm} table is one
+table per speed of ``speed_grid``, consecutive from its ``*_tab`` (``*_ntab`` of them).
 """
 from __future__ import annotations
 
@@ -109,16 +110,28 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
     kvar_tab = [tables.add(sys.mesh_kvar_knots[j], sys.mesh_kvar_coefficients[j])
                 if sys.mesh_kvar_dof[j] >= 0 else -1 for j in range(nm)]
     nload = len(sys.load_names)
-    load_tab = [tables.add(sys.load_knots[l], sys.load_coefficients[l])
-                if sys.load_kind[l] == 1 else -1 for l in range(nload)]
+    ngrid = len(sys.speed_grid) if len(sys.speed_grid) > 1 else 0
+
+    def per_speed(tables_by_speed, knots, coefficients):
+        """(first table, how many): the grid's tables of a run-up, or the one table."""
+        if ngrid and tables_by_speed is not None:
+            return [tables.add(k, c) for k, c in tables_by_speed][0], ngrid
+        return tables.add(knots, coefficients), 1
+    load_speed = sys.load_speed_tables or (None,) * nload
+    drive_speed = sys.drive_speed_tables or (None,) * len(drive_dof)
+    load_tab, load_ntab = map(list, zip(*[
+        per_speed(load_speed[l], sys.load_knots[l], sys.load_coefficients[l])
+        if sys.load_kind[l] == 1 else (-1, 1) for l in range(nload)])) if nload else ([], [])
     harm_ptr, harm = [0], []
     for l in range(nload):
         rows = np.asarray(sys.load_harmonics[l], float).reshape(-1, 4) \
             if sys.load_kind[l] == 2 else np.zeros((0, 4))
         harm.extend(rows.tolist())
         harm_ptr.append(len(harm))
-    drive_tab = [tables.add(k, c) if k is not None else -1
-                 for k, c in zip(sys.drive_knots, sys.drive_coefficients)]
+    drive_tab, drive_ntab = map(list, zip(*[
+        per_speed(drive_speed[p], k, c) if k is not None else (-1, 1)
+        for p, (k, c) in enumerate(zip(sys.drive_knots, sys.drive_coefficients))])) \
+        if len(drive_dof) else ([], [])
     angle_dof = getattr(sys, "load_angle_dof", None)
     if angle_dof is None:
         angle_dof = sys.load_dof
@@ -147,9 +160,11 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
         drive_tab=_i(drive_tab),
         tab_nint=tab_nint, tab_kstart=tab_kstart, tab_cstart=tab_cstart, tab_knots=tab_knots,
         tab_coef=np.ascontiguousarray(tab_coef.T).reshape(-1),
-        damping_apart=_f(sys.mesh_damping_in_backlash), drive_flank=_b(sys.mesh_drive_flank))
+        damping_apart=_f(sys.mesh_damping_in_backlash), drive_flank=_b(sys.mesh_drive_flank),
+        ramp=_f(sys.ramp), speed_grid=_f(sys.speed_grid if ngrid else []),
+        drive_ntab=_i(drive_ntab), load_ntab=_i(load_ntab))
     counts = [nv, nm, len(free), len(drive_dof), len(sys.spring_dof), nload,
-              int(np.sum(tab_nint))]
+              int(np.sum(tab_nint)), ngrid]
     return flatten(fields, counts)
 
 
