@@ -25,11 +25,11 @@ LAYERS = [
     ("laws", ["physics", "physics.contact", "physics.tables", "physics.jit", "physics.journal"]),
     ("description", ["model", "tables", "attributes", "absorber", "journal_bearing"]),
     ("reader", ["elements", "kinematics", "geometry", "loader", "spec", "table_sources", "spec_source", "remedy_reader"]),
-    ("system", ["system"]),
+    ("system", ["system", "runup"]),
     ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium"]),
     ("run", ["run", "results", "results_v1", "run_assembly", "simulate", "export"]),
-    ("analysis", ["rattle", "analytic", "modes", "orders", "confidence", "plots"]),
+    ("analysis", ["rattle", "rattle_speed", "analytic", "modes", "orders", "confidence", "plots"]),
     ("studies", ["sweep", "study", "sweep_plots", "reference_engine"]),
     ("interface", ["viewer", "cli", "__main__"]),
 ]

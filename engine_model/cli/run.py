@@ -22,6 +22,10 @@ from .analysis import drive_joint, export, model_option, orders, run_model
               help="End time (s) [default: 0.1 unless --cycles is given].")
 @click.option("--speed", "speed_rpm", type=float, default=None,
               help="Run the drive at this speed (rpm); its {rpm} tables are read for it.")
+@click.option("--run-up", "run_up", default=None, metavar="START:END",
+              help="Ramp the drive's mean speed linearly from START to END rpm over "
+              "--duration (a run-down when START > END); {rpm} tables interpolated in speed.")
+@click.option("--duration", type=float, default=None, help="Length of the --run-up (s).")
 @click.option("--cycles", type=float, default=None,
               help="Measured engine cycles (two drive revolutions each), after --settle.")
 @click.option("--settle", type=float, default=0.0, show_default=True,
@@ -44,19 +48,36 @@ from .analysis import drive_joint, export, model_option, orders, run_model
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
               help="Result file (HDF5).")
 @_allow
-def simulate(model, t_end, speed_rpm, cycles, settle, initial, record, rtol, atol, method,
-             max_step, backend, output_rate, output, allow_outside) -> None:
-    """Simulate MODEL and write the run to OUTPUT (HDF5)."""
+def simulate(model, t_end, speed_rpm, run_up, duration, cycles, settle, initial, record, rtol,
+             atol, method, max_step, backend, output_rate, output, allow_outside) -> None:
+    """Simulate MODEL and write the run to OUTPUT (HDF5); a progress bar on a terminal."""
+    import sys
+
     from ..atomic import check_writable
+    from ..errors import EngineModelError
     from ..results import save_run
+    from ..runup import RunUp
     from ..simulate import simulate as run_simulation
+    if run_up is not None:
+        ramp = RunUp.parse(run_up, duration)
+        for name, value in (("--speed", speed_rpm), ("--t-end", t_end), ("--cycles", cycles)):
+            if value is not None:
+                raise EngineModelError(f"--run-up lasts its --duration: do not give {name}")
+        speed_rpm = (ramp.start_rpm, ramp.end_rpm)
+    elif duration is not None:
+        raise EngineModelError("--duration goes with --run-up START:END; give --t-end for a "
+                               "run at one speed")
     train = _model(model, allow_outside)
     check_writable(Path(output))         # a run that cannot be saved is not computed
-    if t_end is None and cycles is None:
+    if t_end is None and cycles is None and run_up is None:
         t_end = 0.1
-    run = run_simulation(train, t_end=t_end, speed_rpm=speed_rpm, cycles=cycles, settle=settle,
-                         initial=initial, record=record, rtol=rtol, atol=atol, method=method,
-                         max_step=max_step, backend=backend, output_rate=output_rate)
+    run = run_simulation(train, t_end=t_end, speed_rpm=speed_rpm, duration=duration,
+                         cycles=cycles, settle=settle, initial=initial, record=record,
+                         rtol=rtol, atol=atol, method=method, max_step=max_step,
+                         backend=backend, output_rate=output_rate,
+                         progress=sys.stderr.isatty())
+    if "run_up" in run.meta:
+        click.echo(f"note: {run.meta['run_up']['note']}", err=True)
     save_run(run, output)
     click.echo(run.summary())
     click.echo(f"wrote {click.format_filename(output)}")   # shown even if not UTF-8
@@ -94,16 +115,27 @@ def plot(result, out_dir, window, x_axis, model_path, allow_outside) -> None:
 @_f_min
 @click.option("--window", default=None, help="Analysis window T0:T1 (s) [default: the run].")
 @click.option("--impacts", "list_impacts", is_flag=True, help="List every impact too.")
-def rattle(result, arct, v_min, f_min, window, list_impacts) -> None:
+@click.option("--by-speed", "by_speed", type=float, is_flag=False, flag_value=100.0,
+              default=None, metavar="[BIN_RPM]",
+              help="Also bin the counted impacts by the drive's speed (bins of BIN_RPM, "
+              "default 100 rpm): rattle over speed of a run-up.")
+def rattle(result, arct, v_min, f_min, window, list_impacts, by_speed) -> None:
     """Impact impulse and contact statistics of each mesh of a RESULT file (HDF5)."""
     from ..rattle import rattle_report
+    from ..rattle_speed import impact_impulse_by_speed
     from ..results import load_run
     run = load_run(result)
     if not run.success:
         click.echo(f"note: the run failed ({run.message}); metrics cover its samples only",
                    err=True)
-    click.echo(rattle_report(run, arct=arct, v_min=v_min, f_min=f_min, window=parse_window(window),
-                             list_impacts=list_impacts))
+    win = parse_window(window)
+    report = rattle_report(run, arct=arct, v_min=v_min, f_min=f_min, window=win,
+                           list_impacts=list_impacts)
+    if by_speed is not None:
+        bins = impact_impulse_by_speed(run, by_speed, arct=arct, v_min=v_min, f_min=f_min,
+                                       window=win)
+        report += f"\n\nby drive speed (total over the tooth meshes):\n{bins.table()}"
+    click.echo(report)
 
 
 COMMANDS = (simulate, plot, rattle, orders, export)
