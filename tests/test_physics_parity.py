@@ -190,10 +190,19 @@ def test_harmonic_value(rng):
 def test_drive_motion(rng):
     speed, scale = 150.0, 1.5
     value, slope = rng.normal(0, 3, N), rng.normal(0, 6, N)
-    got = np.array([loads.drive_motion_jit(speed, scale, a, b) for a, b in zip(value, slope)])
+    got = np.array([loads.drive_motion_jit(speed, scale, a, b, 1.0, 0.0, 0.0)
+                    for a, b in zip(value, slope)])
     v = speed + scale * value                    # drive_motion's formula, written out
     np.testing.assert_array_equal(got[:, 0], v)
     np.testing.assert_array_equal(got[:, 1], scale * slope * v)
+    # in a run-up: the ramp's speed ratio r, its rate and the table's rate in time
+    ratio, rate, value_rate = rng.uniform(0.5, 3, N), rng.normal(0, 20, N), rng.normal(0, 9, N)
+    got = np.array([loads.drive_motion_jit(speed, scale, *a)
+                    for a in zip(value, slope, ratio, rate, value_rate)])
+    v = speed * ratio + scale * value
+    np.testing.assert_array_equal(got[:, 0], v)
+    np.testing.assert_array_equal(got[:, 1], speed * rate + (scale * slope * v
+                                                             + scale * value_rate))
 
 
 def test_kernels_cache_follows_the_physics(tmp_path):

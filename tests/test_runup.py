@@ -240,17 +240,23 @@ def test_compiled_run_up_agrees_with_scipy(model):
 
 
 def test_a_slow_ramp_agrees_with_the_constant_speed_run(tree):
-    """Tables equal at both speeds and a ramp of 1e-6 of the speed over 0.1 s: the runs
-    differ by the ramp's inertia torque and angle, of relative size 1e-6, so integral
-    measures (the work done, the mean mesh force) agree within 1e-6 plus the integration
-    error (1e2 rtol of their size at rtol 1e-9)."""
+    """Tables equal at both speeds and a ramp of delta = 1e-4 of the speed over 0.1 s
+    against the constant-speed run, in integral measures: the energy dissipated (damper
+    power c v^2 with every speed at most (1 + delta) times the constant run's: within
+    (1 + delta)^2 - 1 = 2 delta) and the work done on the loads and dampers, W_in - Delta E
+    (load power tau v, the same torques at angles 3e-4 rad apart: within delta), each plus
+    the integration error, 1e2 rtol at rtol 1e-9. Measured: 0.69 delta and 0.43 delta; a
+    ramp that did nothing would give 0, hence the lower bound of 0.1 delta."""
+    delta = 1e-4
     model = runup_model(tree, drive={600: 2.0, 1200: 2.0}, pump={600: 3.0, 1200: 3.0})
-    ramp = em.simulate(model, speed_rpm=(600, 600 * (1 + 1e-6)), duration=0.1, rtol=1e-9)
+    ramp = em.simulate(model, speed_rpm=(600, 600 * (1 + delta)), duration=0.1, rtol=1e-9)
     flat = em.simulate(model, speed_rpm=600, t_end=0.1, rtol=1e-9)
-    for measure in (lambda r: r.work_in[-1],
-                    lambda r: np.trapz(r.mesh_force("m"), r.t) / 0.1):
+    def energy(r):
+        return r.kinetic_energy + r.potential_energy
+    for measure, bound in ((lambda r: r.dissipated[-1], 2 * delta),
+                           (lambda r: r.work_in[-1] - (energy(r)[-1] - energy(r)[0]), delta)):
         a, b = measure(ramp), measure(flat)
-        assert abs(a - b) <= (1e-6 + 1e2 * 1e-9) * abs(b), (a, b)
+        assert 0.1 * delta * abs(b) <= abs(a - b) <= (bound + 1e2 * 1e-9) * abs(b), (a, b)
 
 
 # --- bad input -----------------------------------------------------------------------------
@@ -332,7 +338,7 @@ def test_run_up_results_round_trip_and_rattle_by_speed(model, tmp_path):
     # the bins share out the run: its time, its revolutions, every counted impact
     assert bins.seconds.sum() == pytest.approx(0.3, rel=1e-12)
     turns = (run.q("g1_rot")[-1] - run.q("g1_rot")[0]) / (2 * np.pi)
-    mean_turns = np.trapz(run.drive_speed_rpm / 60, run.t)
+    mean_turns = np.trapezoid(run.drive_speed_rpm / 60, run.t)
     assert bins.revolutions.sum() == pytest.approx(mean_turns, rel=1e-9)
     assert abs(turns - mean_turns) < 0.01        # the fluctuation's share of a turn
     total = em.impact_impulse(run)
