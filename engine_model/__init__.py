@@ -17,6 +17,7 @@ from .gears import GearPair
 from .loader import load_model
 from .model import GearTrain
 from .rattle import impact_impulse, impacts, mesh_statistics, rattle_report
+from .rattle_speed import impact_impulse_by_speed
 from .results import load_run, save_run
 from .run import ContactEvents, Run
 from .simulate import simulate
@@ -45,7 +46,7 @@ __all__ = [
     "simulate", "Run", "ContactEvents", "load_run", "save_run", "sweep", "read_summary",
     # analysis
     "modes", "homogeneous_response", "excitation_orders",
-    "impact_impulse", "impacts", "mesh_statistics", "rattle_report",
+    "impact_impulse", "impacts", "mesh_statistics", "rattle_report", "impact_impulse_by_speed",
     # gear geometry (ISO 21771 / ISO 6336)
     "gears", "GearPair",
     # viewer

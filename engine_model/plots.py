@@ -138,7 +138,30 @@ def plot_run(run: Run, out_dir: str | Path, window: tuple[float, float] | None =
         axes[0, 0].legend(fontsize=7, loc="upper right", ncol=3)
         axes[-1, 0].set_xlabel(xlabel)
         written.append(save_figure(fig, out_dir / f"{stem}_mesh_forces.png"))
+    if "run_up" in run.meta and np.asarray(run.drive_speed_rpm).size:
+        from .rattle_speed import impact_impulse_by_speed
+        written.append(plot_rattle_by_speed(impact_impulse_by_speed(run, window=window),
+                                            out_dir / f"{stem}_rattle_by_speed.png", title))
     return written
+
+
+def plot_rattle_by_speed(bins, path: str | Path, title: str = "") -> Path:
+    """PNG of a run-up's rattle over drive speed (engine_model.rattle_speed.SpeedBins):
+    impact impulse per drive revolution (N s) in each speed bin, per mesh and in total."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(10, 5))
+    per_rev = bins.per_revolution()
+    width = np.diff(bins.edges)
+    for j, name in enumerate(bins.meshes):
+        style = dict(color="k", lw=2.0) if name == "total" else dict(lw=1.0)
+        ax.step(bins.edges, np.append(per_rev[:, j], per_rev[-1, j]), where="post",
+                label=name, **style)
+    ax.set_xlabel(f"drive speed (rpm), bins of {width[0]:g} rpm")
+    ax.set_ylabel("counted impact impulse per drive revolution (N s)")
+    ax.set_title(f"{title}: rattle over speed", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", ncol=2)
+    return save_figure(fig, path)
 
 
 def plot_orders(result, path: str | Path, marks: list[tuple[float, str, str]],

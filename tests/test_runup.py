@@ -349,6 +349,41 @@ def test_run_up_results_round_trip_and_rattle_by_speed(model, tmp_path):
     shown = CliRunner().invoke(main, ["rattle", str(out), "--by-speed", "200"])
     assert shown.exit_code == 0, shown.output
     assert "by drive speed" in shown.output and "  600 .. 800" in shown.output
+    drawn = CliRunner().invoke(main, ["plot", str(out), "-o", str(tmp_path / "png")])
+    assert drawn.exit_code == 0, drawn.output
+    assert (tmp_path / "png" / "up_rattle_by_speed.png").stat().st_size > 0
+
+
+def test_orders_of_a_run_up_give_the_order_speed_map(model, tmp_path):
+    """engine-model orders on a real run-up file: an order x speed map whose blocks' speeds
+    rise with the ramp, and the drive's speed fluctuation a(n) cos(3 theta) at order 3 in
+    every block. The amplitude a(n) changes across a block (by |da/dn| dn per block, n
+    rising about 80 rpm in 4 revolutions), so a block reads it between the values at its
+    ends, within the window's leakage, 1 %: bounds a(n_start) .. a(n_end) +- 1 %."""
+    import json
+
+    from click.testing import CliRunner
+    from engine_model.cli import main
+    out = tmp_path / "up.h5"
+    assert CliRunner().invoke(main, ["simulate", model.path, "--run-up", "600:1200",
+                                     "--duration", "1.2", "-o", str(out)]).exit_code == 0
+    result = CliRunner().invoke(main, ["orders", str(out), "--signal", "speed:g1_rot",
+                                       "--block-revolutions", "4", "--json",
+                                       str(tmp_path / "o.json")])
+    assert result.exit_code == 0, result.output
+    assert "order x speed map" in result.output
+    data = json.loads((tmp_path / "o.json").read_text())
+    speeds, amplitude = np.array(data["speed_rpm"]), np.array(data["amplitude"])
+    orders = np.array(data["orders"])
+    assert data["kind"] == "map" and len(speeds) >= 5
+    assert np.all(np.diff(speeds) > 0) and 600 <= speeds[0] and speeds[-1] <= 1200
+    three = np.argmin(np.abs(orders - 3))
+    low = orders > 0.5
+    assert np.all(np.argmax(np.where(low, amplitude, 0), axis=1) == three)
+    step = 2 * (speeds[1] - speeds[0])          # the rise over a block (blocks advance by half)
+    ends = np.sort([interpolated(DRIVE, speeds - step / 2), interpolated(DRIVE, speeds + step / 2)],
+                   axis=0)
+    assert np.all((amplitude[:, three] >= 0.99 * ends[0]) & (amplitude[:, three] <= 1.01 * ends[1]))
 
 
 # --- progress ------------------------------------------------------------------------------
