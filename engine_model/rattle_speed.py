@@ -66,13 +66,14 @@ def impact_impulse_by_speed(run: Run, bin_rpm: float = BIN_RPM_DEFAULT, *,
     t0, t1 = (float(run.t[0]), float(run.t[-1])) if window is None else check_window(window)
     inside = (run.t >= t0) & (run.t <= t1)
     t, speed = run.t[inside], drive_speed_at(run, run.t[inside])
-    lo = np.floor(speed.min() / bin_rpm) * bin_rpm
-    hi = max(np.ceil(speed.max() / bin_rpm) * bin_rpm, lo + bin_rpm)
+    # edges at multiples of bin_rpm; a speed within rounding of one (n0 (1 - eps)) is on it
+    lo = np.floor(speed.min() / bin_rpm + 1e-9) * bin_rpm
+    hi = max(np.ceil(speed.max() / bin_rpm - 1e-9) * bin_rpm, lo + bin_rpm)
     edges = np.arange(lo, hi + 0.5 * bin_rpm, bin_rpm)
     nbin = len(edges) - 1
 
     def bin_of(n):
-        return np.minimum(np.searchsorted(edges, n, side="right") - 1, nbin - 1)
+        return np.clip(np.searchsorted(edges, n, side="right") - 1, 0, nbin - 1)
     # time and revolutions per bin: each sample interval goes to the bin of its mid speed
     # (n(t) is linear between samples of a ramp, so that is exact but for the intervals
     # that straddle an edge, each shorter than one step)

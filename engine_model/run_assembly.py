@@ -55,6 +55,8 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
     k = kinematics(sys, traj.t, traj.x)
     F, _, f, _, d, rate = element_forces(sys, traj.state, k)
     _, ratio, ratio_rate = ramp_clock(sys.ramp, traj.t)
+    ratio, ratio_rate = np.broadcast_to(ratio, traj.t.shape), np.broadcast_to(ratio_rate,
+                                                                             traj.t.shape)
     a = traj.xdot[:, nv:2 * nv] + sys.omega_nominal * ratio_rate[:, None]   # d(omega r + w)/dt
     if len(sys.drive_dof):
         a[:, sys.drive_dof] = drive_motion(sys, k.q, traj.t)[1]

@@ -115,7 +115,10 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
     def per_speed(tables_by_speed, knots, coefficients):
         """(first table, how many): the grid's tables of a run-up, or the one table."""
         if ngrid and tables_by_speed is not None:
-            return [tables.add(k, c) for k, c in tables_by_speed][0], ngrid
+            first = tables.add(*tables_by_speed[0])
+            for k, c in tables_by_speed[1:]:
+                tables.add(k, c)
+            return first, ngrid
         return tables.add(knots, coefficients), 1
     load_speed = sys.load_speed_tables or (None,) * nload
     drive_speed = sys.drive_speed_tables or (None,) * len(drive_dof)

@@ -59,11 +59,12 @@ def harmonic_value_jit(mean, rows, base, start, stop, theta, t):
 
 def ramp_clock(ramp: np.ndarray, t: np.ndarray | float):
     """Nominal time tau (s), speed ratio r = n / n0 = dtau/dt and dr/dt (1/s) at time t of
-    the ramp (t0, duration, ratio, n0_rpm); duration 0: no ramp (tau = t, r = 1, r' = 0)."""
+    the ramp (t0, duration, ratio, n0_rpm); duration 0: no ramp (tau = t, and r = 1.0,
+    r' = 0.0 as plain floats: nothing to allocate in every right-hand side)."""
     t = np.asarray(t, float)
     t0, duration, ratio = float(ramp[0]), float(ramp[1]), float(ramp[2])
     if duration <= 0.0:
-        return t, np.ones(t.shape), np.zeros(t.shape)
+        return t, 1.0, 0.0
     slope = (ratio - 1.0) / duration
     u = np.minimum(np.maximum(t - t0, 0.0), duration)
     after = np.maximum(t - t0 - duration, 0.0)
@@ -87,10 +88,10 @@ def ramp_clock_jit(t0, duration, ratio, t):
 
 def speed_weight(grid: np.ndarray, n: np.ndarray):
     """Interval i of the ascending speed grid (rpm) that holds n (rpm), the weight alpha of
-    grid[i + 1] and dalpha/dn (1/rpm); i = 0, alpha = 0 with fewer than two speeds."""
-    n = np.asarray(n, float)
+    grid[i + 1] and dalpha/dn (1/rpm); 0, 0.0, 0.0 with fewer than two speeds."""
     if len(grid) < 2:
-        return np.zeros(n.shape, int), np.zeros(n.shape), np.zeros(n.shape)
+        return 0, 0.0, 0.0
+    n = np.asarray(n, float)
     i = np.minimum(np.maximum(np.searchsorted(grid, n, side="right") - 1, 0), len(grid) - 2)
     width = grid[i + 1] - grid[i]
     return i, (n - grid[i]) / width, 1.0 / width
