@@ -200,7 +200,11 @@ def joint_motion(F, I, t, x, w):
         value = 0.0
         tab = I[I[DRIVE_TAB] + p]
         if tab >= 0:
-            value, _, _ = speed_spline(F, I, tab, I[I[DRIVE_NTAB] + p], g, alpha, w[W_Q, dof])
+            ntab = I[I[DRIVE_NTAB] + p]
+            if ntab > 1:
+                value, _, _ = speed_spline(F, I, tab, ntab, g, alpha, w[W_Q, dof])
+            else:
+                value, _ = spline(F, I, tab, w[W_Q, dof])
         speed, _ = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, 0.0,
                                     r, 0.0, 0.0)
         w[W_V, dof] = speed
