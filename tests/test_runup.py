@@ -396,7 +396,7 @@ def test_progress_clock_reaches_t_end(backend):
     sys_ = build_system(em.load_model(URDF / "gear_pair_backlash.urdf"))
     clock = np.zeros(1)
     run = (integrate if backend == "scipy" else integrate_compiled)(
-        sys_, 0.0, 0.02, SolverSettings(), None, clock)
+        sys_, 0.0, 0.02, SolverSettings(), None, progress=clock)
     assert run.status == 0 and clock[0] == run.t[-1] == 0.02
 
 
