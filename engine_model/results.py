@@ -116,10 +116,19 @@ def kept_rows(t: np.ndarray, t0: float, rate: float, last_bin: float) -> tuple[n
     return rows, (float(bins[rows[-1]]) if rows.size else last_bin)
 
 
+def sample_fields(run: Run) -> tuple[str, ...]:
+    """The Run attributes with one row per sample: TIME_SERIES and the optional series
+    (_OPTIONAL_SERIES, e.g. the drive speed) that ``run`` has."""
+    n = len(run.t)
+    return TIME_SERIES + tuple(attr for attr, *_ in _OPTIONAL_SERIES.values()
+                               if n and np.shape(getattr(run, attr))[:1] == (n,))
+
+
 def select_rows(run: Run, rows) -> Run:
     """``run`` with only the samples ``rows`` (its contact changes all kept)."""
     import dataclasses
-    return dataclasses.replace(run, **{name: getattr(run, name)[rows] for name in TIME_SERIES})
+    return dataclasses.replace(run, **{name: getattr(run, name)[rows]
+                                       for name in sample_fields(run)})
 
 
 def decimated(run: Run, keep: str, rate: float | None = None) -> Run:
@@ -215,7 +224,7 @@ def _write_meta(f, meta: dict) -> None:
 STREAM_CHUNK = 512      # rows of an HDF5 chunk of a streamed file's series
 
 
-def _write(f, run: Run, resizable: bool = False) -> None:
+def _write(f, run: Run, resizable: bool = False, optional: tuple[str, ...] = ()) -> None:
     """``run`` into the open file ``f``; ``resizable``: the series on the time and event
     dimensions can grow (chunked, compressed), for a file written while the run runs."""
     _write_attributes(f, run)
@@ -233,7 +242,7 @@ def _write(f, run: Run, resizable: bool = False) -> None:
     f.create_dataset("joint_unit", data=_strings(run.joint_units))
     f["joint_unit"].dims[0].attach_scale(scales["joint"])
     optional = {name: spec for name, spec in _OPTIONAL_SERIES.items()
-                if np.asarray(getattr(run, spec[0])).size}
+                if np.asarray(getattr(run, spec[0])).size or name in optional}
     for name, (attr, dim_names, units, text) in {**_SERIES, **optional}.items():
         data = np.asarray(getattr(run, attr))
         if data.ndim != len(dim_names):
@@ -269,8 +278,11 @@ def _append(f, dim: str, columns: dict) -> None:
 
 def _columns(run: Run, dim: str, rows=slice(None)) -> dict:
     """The datasets of dimension ``dim`` ("time" or "event") of ``run``'s rows ``rows``."""
+    present = sample_fields(run) if dim == "time" else ()
+    series = {**_SERIES, **{name: spec for name, spec in _OPTIONAL_SERIES.items()
+                            if spec[0] in present}}
     return {name: np.asarray(getattr(run, attr))[rows]
-            for name, (attr, dims, _, _) in _SERIES.items() if dims[0] == dim} | (
+            for name, (attr, dims, _, _) in series.items() if dims[0] == dim} | (
         {"time": np.asarray(run.t)[rows]} if dim == "time" else {})
 
 
@@ -421,7 +433,9 @@ class StreamedRunFile:
                                           "keep_rate": self.rate},
                                     **{n: getattr(piece, n)[:0] for n in EVENT_SERIES})
         self.f = h5py.File(self.path, "w", libver="latest")
-        _write(self.f, empty, resizable=True)
+        present = sample_fields(piece)
+        _write(self.f, empty, resizable=True, optional=tuple(
+            name for name, (attr, *_) in _OPTIONAL_SERIES.items() if attr in present))
         write_impacts(self.f, {**{n: np.zeros(0) for n in IMPACT_COLUMNS}, "arct": self.arct},
                       resizable=True)
         self.f.swmr_mode = True

@@ -18,7 +18,7 @@ import numpy as np
 from .errors import SolverError
 from .impact_table import empty_table, impact_table, join_tables, table_metrics
 from .rattle import ARCT_DEFAULT, F_MIN_DEFAULT, V_MIN_DEFAULT, RattleSettings
-from .results import EVENT_SERIES, TIME_SERIES, StreamedRunFile
+from .results import EVENT_SERIES, StreamedRunFile, sample_fields
 from .run import Run
 from .simulate import simulate
 
@@ -29,7 +29,9 @@ def join_runs(a: Run, b: Run) -> Run:
     """The samples and contact changes of ``b`` after those of ``a`` (its consecutive
     piece); the rest is ``b``'s."""
     return dataclasses.replace(b, **{name: np.concatenate([getattr(a, name), getattr(b, name)])
-                                     for name in TIME_SERIES + EVENT_SERIES})
+                                     for name in dict.fromkeys(sample_fields(a) + sample_fields(b))}
+                               | {name: np.concatenate([getattr(a, name), getattr(b, name)])
+                                  for name in EVENT_SERIES})
 
 
 def tail_from(run: Run, t0: float) -> Run:
@@ -38,7 +40,8 @@ def tail_from(run: Run, t0: float) -> Run:
     i = max(int(np.searchsorted(run.t, t0, side="right")) - 1, 0)
     i = int(np.searchsorted(run.t, run.t[i], side="left"))
     keep = run.event_t >= run.t[i]
-    return dataclasses.replace(run, **{name: getattr(run, name)[i:] for name in TIME_SERIES},
+    return dataclasses.replace(run, **{name: getattr(run, name)[i:]
+                                       for name in sample_fields(run)},
                                **{name: getattr(run, name)[keep] for name in EVENT_SERIES})
 
 

@@ -411,3 +411,24 @@ def test_progress_bar_is_shown_when_asked(capfd):
     capfd.readouterr()
     em.simulate(model, t_end=0.02)                  # the default: no bar
     assert capfd.readouterr().err == ""
+
+
+@pytest.mark.parametrize("keep", ["full", "decimated"])
+def test_a_streamed_run_up_keeps_the_drive_speed_of_its_samples(model, tmp_path, keep):
+    """Written while it runs (engine_model.streaming, 16-sample chunks), a run-up's file
+    holds the drive speed of exactly the samples it keeps: the in-memory run's values at
+    those times, bit for bit (the chunked run is the unchunked one), and the ramp there."""
+    from engine_model.streaming import simulate_to_file
+    args = dict(speed_rpm=(600, 1200), duration=0.05)
+    whole = em.simulate(model, **args)
+    out = tmp_path / f"up_{keep}.h5"
+    simulate_to_file(model, out, keep=keep, output_rate=2000.0, chunk_rows=16, **args)
+    run = em.load_run(out)
+    assert run.drive_speed_rpm.shape == run.t.shape and len(run.t) > 2
+    rows = np.searchsorted(whole.t, run.t)
+    np.testing.assert_array_equal(whole.t[rows], run.t)
+    np.testing.assert_array_equal(run.drive_speed_rpm, whole.drive_speed_rpm[rows])
+    np.testing.assert_allclose(run.drive_speed_rpm, ramp_speed(run.t, duration=0.05),
+                               rtol=4 * np.finfo(float).eps)
+    if keep == "full":
+        assert len(run.t) == len(whole.t)
