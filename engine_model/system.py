@@ -25,6 +25,7 @@ from .physics.contact import LAW_CODES
 from .errors import ModelError
 from .geometry import Fail, train_geometry
 from .kinematics import BodyTree, pinocchio_configuration, rotation_joint  # noqa: F401
+from .mass_blocks import MassBlocks, varying_blocks
 from .model import GearTrain
 
 
@@ -106,6 +107,10 @@ class System:
     urdf: str
     gravity: tuple[float, float, float]
     bodies: BodyTree                  # what the Pinocchio model is built from
+    # the varying blocks of M as planar trees (mass_blocks.py), when only they vary; else
+    # None, and ``mass_blocks_note`` says why a configuration-dependent M is not them
+    mass_blocks: MassBlocks | None = None
+    mass_blocks_note: str = ""
 
     @property
     def nstate(self) -> int:
@@ -226,6 +231,9 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
         a = np.ascontiguousarray(a)
         a.setflags(write=False)
         return a
+    blocks, note = None, ""
+    if not geo.constant_mass:
+        blocks, note = varying_blocks(kin, _mass_samples(q0, rotational), M, _BLOCK_RTOL)
 
     return System(
         joint_names=names, joint_rotational=frozen(rotational), nv=nv, q0=frozen(q0),
@@ -289,4 +297,16 @@ def build_system(train: GearTrain, fail: Fail | None = None) -> System:
                                  for d in train.drives),
         free_dof=frozen(free), free_mass_inverse=frozen(Mff_inv), free_drive_mass=frozen(Mfp),
         pin_index_q=frozen(kin.idx_q), pin_nq=frozen(kin.nq), pin_perm=frozen(kin.perm),
-        urdf=train.urdf, gravity=train.gravity, bodies=train.bodies)
+        urdf=train.urdf, gravity=train.gravity, bodies=train.bodies, mass_blocks=blocks,
+        mass_blocks_note=note)
+
+
+_BLOCK_RTOL = 1e-10        # an entry of M varies when it changes by more (relative to max |M|)
+
+
+def _mass_samples(q0: np.ndarray, rotational: np.ndarray, count: int = 4) -> list[np.ndarray]:
+    """q0 and ``count`` configurations about it: every angle anywhere, lengths +-0.1 mm."""
+    rng = np.random.default_rng(20261217)
+    n = len(q0)
+    return [q0] + [q0 + np.where(rotational, rng.uniform(-np.pi, np.pi, n),
+                                 rng.uniform(-1e-4, 1e-4, n)) for _ in range(count)]

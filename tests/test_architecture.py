@@ -24,7 +24,7 @@ LAYERS = [
     # pure laws of arrays (numpy and numba twins); they know no System, so any layer may use them
     ("laws", ["physics", "physics.contact", "physics.tables", "physics.jit", "physics.journal"]),
     ("description", ["model", "tables", "attributes", "absorber", "journal_bearing", "scissor"]),
-    ("reader", ["elements", "kinematics", "geometry", "loader", "spec", "table_sources", "spec_source", "remedy_reader"]),
+    ("reader", ["elements", "kinematics", "geometry", "mass_blocks", "loader", "spec", "table_sources", "spec_source", "remedy_reader"]),
     ("system", ["system"]),
     ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium", "journal_statics"]),

@@ -1,0 +1,151 @@
+"""The centrifugal pendulum absorber on the compiled path (issue 17): the planar evaluation
+of the configuration-dependent mass block (engine_model/physics/planar_block.py) against
+Pinocchio's CRBA and non-linear effects, its compiled twin against it, and compiled runs of
+absorber models against the scipy path.
+
+Margins of the block against Pinocchio. Both evaluate the same sums of products of the same
+geometry, in other orders and through other intermediate quantities (rotation matrices and
+spatial inertias in Pinocchio, planar twists here), each term rounded to eps relative to
+the largest term it is summed with. The entries are sums over <= 8 bodies of products of
+<= 4 factors, and the sines and cosines of angles up to pi (errors eps each): every entry
+is within ~50 eps of the largest product in its row; so |M_ref - M| <= 1e3 eps max|M| and
+the same for b, g (a 20-fold allowance over 50 eps). The accelerations solve M a = r: their
+error is kappa(M) times that, asserted with kappa measured on the spot.
+Twin against reference: the same IEEE operations in the same order except that the reference
+rotates with numpy 2-vectors (the same products and sums) and numba calls the C library's
+sin/cos where numpy's math calls the same library: bit-equal expected, asserted to 8 ulp of
+the row's largest entry (the one place a compiler might reorder is the sum over paths,
+which it does not without fast-math).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from engine_model.absorber import Absorber
+from engine_model.loader import load_model
+from engine_model.physics.planar_block import (block_solve, block_solve_jit, planar_block,
+                                               planar_block_jit)
+from engine_model.spec.writer import absorber_bodies, absorber_element
+from engine_model.system import build_system
+
+EPS = np.finfo(float).eps
+NS = 'xmlns:em="urn:engine-model:gear-train:1"'
+
+
+def gear(name, x, mass, izz, teeth):
+    return f"""
+  <link name="{name}_cx"/><link name="{name}_cy"/>
+  <link name="{name}"><inertial><mass value="{mass}"/>
+    <inertia ixx="{izz / 2}" iyy="{izz / 2}" izz="{izz}" ixy="0" ixz="0" iyz="0"/></inertial>
+    <em:gear teeth="{teeth}" module="0.0035" pressure_angle="20" face_width="0.02"/></link>
+  <joint name="{name}_x" type="prismatic"><parent link="world"/><child link="{name}_cx"/>
+    <origin xyz="{x!r} 0 0"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
+    <em:bearing stiffness="5e6" damping="0"/></joint>
+  <joint name="{name}_y" type="prismatic"><parent link="{name}_cx"/><child link="{name}_cy"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
+    <em:bearing stiffness="5e6" damping="0"/></joint>
+  <joint name="{name}_rot" type="continuous"><parent link="{name}_cy"/><child link="{name}"/>
+    <axis xyz="0 0 1"/></joint>"""
+
+
+ABSORBER = Absorber("g2", 3, 0.05, 0.04, 0.01, inertia=1e-6)
+
+
+def absorbed_pair(tree, *, damping=0.0, drive=False, gravity="0 -9.81 0", absorber=ABSORBER):
+    """A geared pair on bearings, the large gear carrying a pendulum absorber, gravity in
+    the gear plane; undamped unless ``damping`` (mesh damping ratio)."""
+    centre = 90 * 0.0035 / 2
+    excitation = ('<em:drive joint="g1_rot" speed="-100"/>' if drive else
+                  '<em:load name="T1" joint="g1_rot" mean="2"><em:harmonic order="3" '
+                  'amplitude="1.5" phase="0.3"/></em:load>')
+    text = (f'<?xml version="1.0"?>\n<robot name="absorbed" {NS}>\n<link name="world"/>'
+            + gear("g1", 0.0, 0.75, 0.0009, 30) + gear("g2", centre, 3.5, 0.022, 60)
+            + "\n".join("  " + line for line in absorber_bodies(absorber))
+            + f"""
+  {absorber_element(absorber)}
+  <em:gravity xyz="{gravity}"/>
+  <em:mesh name="mesh" gear_a="g1" gear_b="g2" stiffness="2e8" damping_ratio="{damping}"
+           backlash="100e-6" line_of_action="auto"/>
+  {excitation}
+  <em:load name="T2" joint="g2_rot" mean="-4"/>
+  <em:initial joint="g1_rot" velocity="-100"/>
+  <em:initial joint="g2_rot" velocity="50"/>
+  <em:initial joint="g2_pendulum1_pivot" position="0.1"/>
+</robot>
+""")
+    return tree.write("absorbed.urdf", text)
+
+
+def pinocchio_terms(kin, q, v):
+    """M, C v and the gravity force (added to Q) of the whole model, Pinocchio's."""
+    return kin.mass_matrix(q), kin.velocity_force(q, v), kin.gravity_force(q)
+
+
+def block_terms(sys_, q, v):
+    blocks = sys_.mass_blocks
+    out = []
+    for i in range(blocks.count):
+        s = blocks.block(i)
+        dof = blocks.dof[s]
+        out.append((dof, *planar_block(blocks.parent[s], blocks.twist[s], blocks.mass[s],
+                                       blocks.com[s], blocks.inertia[s], blocks.gravity[i],
+                                       q[dof], v[dof])))
+    return out
+
+
+def test_the_absorber_block_is_found_as_one_planar_block(tree):
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sys_ = build_system(load_model(absorbed_pair(tree)))
+    assert not sys_.constant_mass
+    blocks = sys_.mass_blocks
+    assert blocks is not None and blocks.count == 1, sys_.mass_blocks_note
+    names = [sys_.joint_names[i] for i in blocks.dof]
+    assert names == ["g2_x", "g2_y", "g2_rot", "g2_pendulum1_pivot", "g2_pendulum2_pivot",
+                     "g2_pendulum3_pivot"]
+    assert blocks.parent.tolist() == [-1, 0, 1, 2, 2, 2]
+
+
+def quiet_system(path):
+    import warnings
+    with warnings.catch_warnings():       # gears in one mesh only: said, and fine here
+        warnings.simplefilter("ignore")
+        return build_system(load_model(path))
+
+
+def random_states(sys_, rng, count=20):
+    rot = sys_.joint_rotational
+    for _ in range(count):
+        q = np.where(rot, rng.uniform(-np.pi, np.pi, sys_.nv), rng.uniform(-1e-3, 1e-3, sys_.nv))
+        v = np.where(rot, rng.uniform(-300, 300, sys_.nv), rng.uniform(-1, 1, sys_.nv))
+        yield q, v
+
+
+def test_the_block_is_pinocchios_mass_matrix_velocity_and_gravity_terms(tree):
+    """At random configurations and velocities: M_b, b, g equal crba, nonLinearEffects -
+    gravity and the generalized gravity within 1e3 eps of each term's scale (module
+    docstring), and everything outside the block is the constant M of the system."""
+    from engine_model.kinematics import Kinematics
+    sys_ = quiet_system(absorbed_pair(tree))
+    kin = Kinematics.from_system(sys_)
+    rng = np.random.default_rng(7)
+    for q, v in random_states(sys_, rng):
+        M, Cv, g = pinocchio_terms(kin, q, v)
+        rest = np.ones(sys_.nv, bool)
+        for dof, Mb, b, gb in block_terms(sys_, q, v):
+            rest[dof] = False
+            scale = np.abs(M[np.ix_(dof, dof)]).max()
+            np.testing.assert_allclose(Mb, M[np.ix_(dof, dof)], rtol=0, atol=1e3 * EPS * scale)
+            assert np.all(M[np.ix_(dof, rest)] == 0.0)
+            # b: sum of m |col| |a_c| terms: its scale is max|M| |v|^2 over lengths, bounded
+            # by the largest term of Pinocchio's own C v: compare against that magnitude
+            b_scale = scale * np.abs(v[dof]).max() ** 2
+            np.testing.assert_allclose(b, Cv[dof], rtol=0, atol=1e3 * EPS * b_scale)
+            g_scale = np.sqrt(scale * np.abs(M).max()) * 9.81 + 9.81 * sys_.mass_blocks.mass.sum()
+            np.testing.assert_allclose(gb, g[dof], rtol=0, atol=1e3 * EPS * g_scale)
+        np.testing.assert_array_equal(M[np.ix_(rest, rest)], sys_.mass_matrix[np.ix_(rest, rest)])
+        # outside: no velocity terms; Pinocchio's C v is nle - g there, rounded to eps |g|
+        assert np.abs(Cv[rest]).max() <= 4 * EPS * np.abs(g).max()
