@@ -5,17 +5,17 @@ absorber models against the scipy path.
 
 Margins of the block against Pinocchio. Both evaluate the same sums of products of the same
 geometry, in other orders and through other intermediate quantities (rotation matrices and
-spatial inertias in Pinocchio, planar twists here), each term rounded to eps relative to
-the largest term it is summed with. The entries are sums over <= 8 bodies of products of
-<= 4 factors, and the sines and cosines of angles up to pi (errors eps each): every entry
-is within ~50 eps of the largest product in its row; so |M_ref - M| <= 1e3 eps max|M| and
-the same for b, g (a 20-fold allowance over 50 eps). The accelerations solve M a = r: their
-error is kappa(M) times that, asserted with kappa measured on the spot.
+spatial inertias in Pinocchio, planar twists here). An entry of M_b sums over the <= 4
+bodies on a path terms of <= 4 rounded factors (one a sine or cosine, within 1 ulp), each
+term within ~6 eps of itself and each at most max|M_b|, so one evaluation is within
+4 x (6 + 1) = 28 eps max|M_b| and the two within 56 eps: asserted at 128 eps max|M_b|
+(measured: 0.25 eps over 200 states). b and g likewise, on the scales max|M_b| |v|^2 and
+the gravity force's. The accelerations solve M a = r: their error is kappa(M) times that,
+asserted with kappa measured on the spot.
 Twin against reference: the same IEEE operations in the same order except that the reference
 rotates with numpy 2-vectors (the same products and sums) and numba calls the C library's
 sin/cos where numpy's math calls the same library: bit-equal expected, asserted to 8 ulp of
-the row's largest entry (the one place a compiler might reorder is the sum over paths,
-which it does not without fast-math).
+the row's largest entry (measured: equal bit for bit).
 """
 from __future__ import annotations
 
@@ -126,7 +126,7 @@ def random_states(sys_, rng, count=20):
 
 def test_the_block_is_pinocchios_mass_matrix_velocity_and_gravity_terms(tree):
     """At random configurations and velocities: M_b, b, g equal crba, nonLinearEffects -
-    gravity and the generalized gravity within 1e3 eps of each term's scale (module
+    gravity and the generalized gravity within 128 eps of each term's scale (module
     docstring), and everything outside the block is the constant M of the system."""
     from engine_model.kinematics import Kinematics
     sys_ = quiet_system(absorbed_pair(tree))
@@ -138,14 +138,54 @@ def test_the_block_is_pinocchios_mass_matrix_velocity_and_gravity_terms(tree):
         for dof, Mb, b, gb in block_terms(sys_, q, v):
             rest[dof] = False
             scale = np.abs(M[np.ix_(dof, dof)]).max()
-            np.testing.assert_allclose(Mb, M[np.ix_(dof, dof)], rtol=0, atol=1e3 * EPS * scale)
+            np.testing.assert_allclose(Mb, M[np.ix_(dof, dof)], rtol=0, atol=128 * EPS * scale)
             assert np.all(M[np.ix_(dof, rest)] == 0.0)
             # b: sum of m |col| |a_c| terms: its scale is max|M| |v|^2 over lengths, bounded
             # by the largest term of Pinocchio's own C v: compare against that magnitude
             b_scale = scale * np.abs(v[dof]).max() ** 2
-            np.testing.assert_allclose(b, Cv[dof], rtol=0, atol=1e3 * EPS * b_scale)
+            np.testing.assert_allclose(b, Cv[dof], rtol=0, atol=128 * EPS * b_scale)
             g_scale = np.sqrt(scale * np.abs(M).max()) * 9.81 + 9.81 * sys_.mass_blocks.mass.sum()
-            np.testing.assert_allclose(gb, g[dof], rtol=0, atol=1e3 * EPS * g_scale)
+            np.testing.assert_allclose(gb, g[dof], rtol=0, atol=128 * EPS * g_scale)
         np.testing.assert_array_equal(M[np.ix_(rest, rest)], sys_.mass_matrix[np.ix_(rest, rest)])
-        # outside: no velocity terms; Pinocchio's C v is nle - g there, rounded to eps |g|
-        assert np.abs(Cv[rest]).max() <= 4 * EPS * np.abs(g).max()
+        # outside: no velocity terms; Pinocchio's C v there is its round-off (spatial
+        # products of size max|M| |v|^2 and g, as above)
+        outside = np.abs(M).max() * np.abs(v).max() ** 2 + np.abs(g).max()
+        assert np.abs(Cv[rest]).max() <= 1e3 * EPS * outside
+
+
+def twin_terms(blocks, i, q, v):
+    s = blocks.block(i)
+    n = s.stop - s.start
+    M, b, g = np.empty(n * n), np.empty(n), np.empty(n)
+    planar_block_jit(n, np.ascontiguousarray(blocks.parent[s]),
+                     np.ascontiguousarray(blocks.twist[s]).reshape(-1),
+                     np.ascontiguousarray(blocks.mass[s]),
+                     np.ascontiguousarray(blocks.com[s]).reshape(-1),
+                     np.ascontiguousarray(blocks.inertia[s]), blocks.gravity[i, 0],
+                     blocks.gravity[i, 1], q, v, M, b, g, np.empty(12 * n))
+    return M.reshape(n, n), b, g
+
+
+def test_the_compiled_twin_is_the_reference(tree):
+    """planar_block_jit and block_solve_jit against their numpy forms at random states,
+    with some joints driven (module docstring: 8 ulp of each row's largest entry)."""
+    sys_ = quiet_system(absorbed_pair(tree))
+    blocks = sys_.mass_blocks
+    rng = np.random.default_rng(8)
+    for q, v in random_states(sys_, rng):
+        for i, (dof, M, b, g) in enumerate(block_terms(sys_, q, v)):
+            Mj, bj, gj = twin_terms(blocks, i, q[dof], v[dof])
+            for ref, got in ((M, Mj), (b, bj), (g, gj)):
+                size = np.abs(ref).max(axis=-1, keepdims=True)
+                assert np.all(np.abs(got - ref) <= 8 * EPS * size)
+            n = len(dof)
+            free = rng.random(n) < 0.7
+            free[n - 1] = True
+            r = rng.normal(0, 1, n)
+            a = block_solve(M, r, free)
+            aj = r.copy()
+            block_solve_jit(n, np.ascontiguousarray(M).reshape(-1), aj, free, np.empty(n * n))
+            # two solutions of M_ff a = r': within kappa(M_ff) eps of each other (x 10)
+            kappa = np.linalg.cond(M[np.ix_(free, free)])
+            np.testing.assert_allclose(aj, a, rtol=0, atol=10 * kappa * EPS * np.abs(a).max())
+            np.testing.assert_array_equal(aj[~free], r[~free])
