@@ -17,11 +17,12 @@ from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipat
                               contact_force, select_flank, spring_force, stiffness_variation_force)
 from .physics.journal import film_force, journal_deflection
 from .physics.loads import drive_motion, load_torques
+from .physics.planar_block import block_solve, planar_block
 from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .kinematics import Kinematics
 from .system import System
 
-__all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "drive_motion",
+__all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "block_terms", "drive_motion",
            "element_forces", "journal_film_forces", "kinematics", "load_torques",
            "stiffness_factors"]
 
@@ -153,6 +154,61 @@ def element_forces(sys: System, state: np.ndarray, k: Kinematic):
     return F, Fs, f, f_slope, d, rate
 
 
+def block_terms(sys: System, q: np.ndarray, v: np.ndarray):
+    """(dofs, M_b, b, g) of each varying mass block (planar_block.py) at one configuration
+    q and velocity v (nv,), or at many (..., nv): then M_b (..., n, n), b and g (..., n)."""
+    blocks = sys.mass_blocks
+    out = []
+    for i in range(blocks.count):
+        s = blocks.block(i)
+        dof = blocks.dof[s]
+        n = len(dof)
+        M = np.empty(q.shape[:-1] + (n, n))
+        b = np.empty(q.shape[:-1] + (n,))
+        g = np.empty_like(b)
+        for at in np.ndindex(q.shape[:-1]):
+            M[at], b[at], g[at] = planar_block(blocks.parent[s], blocks.twist[s],
+                                               blocks.mass[s], blocks.com[s],
+                                               blocks.inertia[s], blocks.gravity[i],
+                                               q[at][dof], v[at][dof])
+        out.append((dof, M, b, g))
+    return out
+
+
+def _block_accelerations(sys: System, k: Kinematic, Q: np.ndarray):
+    """RightHandSide.accelerations where the varying part of M is planar blocks: the
+    constant inverse elsewhere (M is block-diagonal, so the blocks' entries of the
+    constant matrices meet only the blocks' rows), a solve of each block per state with
+    Q_b + g_b - b (the blocks' gravity replaces the constant one at q0)."""
+    terms = block_terms(sys, k.q, k.v)
+    Q = np.array(Q, float)
+    for dof, _, b, g in terms:
+        Q[..., dof] += g - sys.gravity_force[dof] - b
+    p = sys.drive_dof
+    a = np.empty_like(Q)
+    if len(p):
+        _, a_p = drive_motion(sys, k.q)
+        f = sys.free_dof
+        a[..., p] = a_p
+        a[..., f] = (Q[..., f] - a_p @ sys.free_drive_mass.T) @ sys.free_mass_inverse.T
+        tau_drive = a @ sys.mass_matrix[:, p] - Q[..., p]
+    else:
+        a = Q @ sys.mass_inverse.T
+        tau_drive = np.zeros(Q.shape[:-1] + (0,))
+    driven = np.isin(np.arange(sys.nv), p)
+    slot = np.full(sys.nv, -1)
+    slot[p] = np.arange(len(p))
+    for dof, M, _, _ in terms:
+        free = ~driven[dof]
+        for at in np.ndindex(Q.shape[:-1]):
+            r = np.where(free, Q[at][dof], a[at][dof])
+            a_b = block_solve(M[at], r, free)
+            a[at + (dof,)] = a_b
+            for j in np.flatnonzero(~free):
+                tau_drive[at + (slot[dof[j]],)] = M[at][j] @ a_b - Q[at][dof[j]]
+    return a, tau_drive
+
+
 class NonFiniteDerivative(ArithmeticError):
     """The right-hand side produced inf or NaN (raised so that a stepper cannot loop on it)."""
 
@@ -172,7 +228,9 @@ class RightHandSide:
     def __init__(self, sys: System, state: np.ndarray):
         self.sys = sys
         self.nfev = 0
-        self._kin = None if sys.constant_mass else Kinematics.from_system(sys)
+        # Pinocchio only where the varying part of M is not planar blocks (mass_blocks.py)
+        self._kin = (None if sys.constant_mass or sys.mass_blocks is not None
+                     else Kinematics.from_system(sys))
         self.state = state
 
     @property
@@ -186,8 +244,17 @@ class RightHandSide:
                                   self.sys.mesh_jacobian)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """M(q) (the constant one when the mass does not depend on the configuration)."""
-        return self.sys.mass_matrix if self._kin is None else self._kin.mass_matrix(q)
+        """M(q) of one configuration (the constant one when the mass does not depend on the
+        configuration; with its varying blocks evaluated where they are planar)."""
+        sys = self.sys
+        if self._kin is not None:
+            return self._kin.mass_matrix(q)
+        if sys.constant_mass:
+            return sys.mass_matrix
+        M = np.array(sys.mass_matrix)
+        for dof, Mb, _, _ in block_terms(sys, q, np.zeros_like(q)):
+            M[np.ix_(dof, dof)] = Mb
+        return M
 
     def forces(self, t, x):
         """Generalized forces and the pieces of the power balance (batch path)."""
@@ -233,6 +300,8 @@ class RightHandSide:
     def accelerations(self, t, x, k, Q):
         """Joint accelerations and the drive torques (what each drive must supply)."""
         sys = self.sys
+        if not sys.constant_mass and self._kin is None:
+            return _block_accelerations(sys, k, Q)
         if sys.constant_mass:
             M = sys.mass_matrix
         else:

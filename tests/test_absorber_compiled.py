@@ -5,10 +5,10 @@ absorber models against the scipy path.
 
 Margins of the block against Pinocchio. Both evaluate the same sums of products of the same
 geometry, in other orders and through other intermediate quantities (rotation matrices and
-spatial inertias in Pinocchio, planar twists here). An entry of M_b sums over the <= 4
-bodies on a path terms of <= 4 rounded factors (one a sine or cosine, within 1 ulp), each
+spatial inertias in Pinocchio, planar twists here). An entry of M_b sums over the <= 5
+bodies of the block terms of <= 4 rounded factors (one a sine or cosine, within 1 ulp), each
 term within ~6 eps of itself and each at most max|M_b|, so one evaluation is within
-4 x (6 + 1) = 28 eps max|M_b| and the two within 56 eps: asserted at 128 eps max|M_b|
+5 x (6 + 1) = 35 eps max|M_b| and the two within 70 eps: asserted at 128 eps max|M_b|
 (measured: 0.25 eps over 200 states). b and g likewise, on the scales max|M_b| |v|^2 and
 the gravity force's. The accelerations solve M a = r: their error is kappa(M) times that,
 asserted with kappa measured on the spot.
@@ -189,3 +189,62 @@ def test_the_compiled_twin_is_the_reference(tree):
             kappa = np.linalg.cond(M[np.ix_(free, free)])
             np.testing.assert_allclose(aj, a, rtol=0, atol=10 * kappa * EPS * np.abs(a).max())
             np.testing.assert_array_equal(aj[~free], r[~free])
+
+
+def pinocchio_derivative(sys_, state, t, x):
+    """f(t, x) with the whole model's M(q), C v and gravity from Pinocchio: the
+    configuration-dependent right-hand side the blocks replace, written out here."""
+    from engine_model.kinematics import Kinematics
+    from engine_model.rhs import RightHandSide, drive_motion
+    kin = Kinematics.from_system(sys_)
+    rhs = RightHandSide(sys_, state)
+    k, _, Q, p_load, p_diss = rhs.forces(t, x)
+    M = kin.mass_matrix(k.q)
+    Q = Q - sys_.gravity_force + kin.gravity_force(k.q) - kin.velocity_force(k.q, k.v)
+    nv, p, f = sys_.nv, sys_.drive_dof, sys_.free_dof
+    a = np.zeros(nv)
+    if len(p):
+        a[p] = drive_motion(sys_, k.q)[1]
+    a[f] = np.linalg.solve(M[np.ix_(f, f)], Q[f] - M[np.ix_(f, p)] @ a[p])
+    tau = a @ M[:, p] - Q[p]
+    dx = np.r_[k.v - sys_.omega_nominal, a, p_load + tau @ k.v[p], p_diss]
+    dx[nv + p] = 0.0
+    return dx, M
+
+
+def scaled_condition(M):
+    """kappa of D^-1/2 M D^-1/2 (D = diag M): the condition that bounds relative errors of
+    accelerations of joints of different units (kg and kg m^2 rows)."""
+    d = 1 / np.sqrt(np.diag(M))
+    return np.linalg.cond(d[:, None] * M * d[None, :])
+
+
+@pytest.mark.parametrize("drive", [False, True])
+def test_compiled_and_scipy_right_hand_sides_are_pinocchios(tree, drive):
+    """At random states: the batch path and the compiled rhs with the planar blocks against
+    f from Pinocchio's whole-model M(q) (drives inside and outside no block here: g1 is
+    driven). Margins: the accelerations solve M a = Q; the two M and b differ by <= 128 eps
+    (above), so a differs by kappa 128 eps relative to the largest entry, with kappa the
+    diagonally scaled condition of M(q) (about 1.3 here), the work rates likewise
+    (measured: 19 eps batch against Pinocchio, 3 eps compiled against batch)."""
+    from engine_model.compiled import kernels
+    from engine_model.compiled.pack import pack
+    from engine_model.rhs import RightHandSide
+    sys_ = quiet_system(absorbed_pair(tree, damping=0.05, drive=drive))
+    F, I = pack(sys_)
+    w = kernels.work_array(I)
+    rng = np.random.default_rng(9)
+    x0 = sys_.initial_state()
+    scale = np.r_[np.full(sys_.nv, 1e-4), np.full(sys_.nv, 0.5), 1.0, 1.0]
+    scale[sys_.mass_blocks.dof[3:]] = 0.3          # the swings: any angle
+    for _ in range(12):
+        state = rng.integers(-1, 2, sys_.nmesh).astype(np.int8)
+        x = x0 + rng.normal(size=sys_.nstate) * scale
+        t = float(rng.uniform(0, 0.05))
+        expected, M = pinocchio_derivative(sys_, state, t, x)
+        margin = 128 * scaled_condition(M) * EPS * np.abs(expected).max()
+        batch = RightHandSide(sys_, state).batch(t, x)
+        np.testing.assert_allclose(batch, expected, rtol=0, atol=margin)
+        got = np.zeros_like(x)
+        assert kernels.rhs(F, I, state, t, x, got, w) == -1
+        np.testing.assert_allclose(got, batch, rtol=0, atol=margin)

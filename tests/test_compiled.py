@@ -432,12 +432,12 @@ def test_other_methods_are_refused_and_a_moving_mass_falls_back(tree):
   <link name="arm"><inertial><origin xyz="0.1 0 0"/><mass value="1"/><inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="slide_x" type="prismatic"><parent link="world"/><child link="carrier"/>
     <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/><em:bearing stiffness="1e4" damping="10"/></joint>
-  <joint name="arm_rot" type="continuous"><parent link="carrier"/><child link="arm"/><axis xyz="0 0 1"/></joint>
+  <joint name="arm_rot" type="continuous"><parent link="carrier"/><child link="arm"/><axis xyz="1 1 0"/></joint>
   <em:initial joint="arm_rot" velocity="10"/>
 </robot>
 """)
     moving = build_system(em.load_model(path))
-    assert not moving.constant_mass
+    assert not moving.constant_mass and moving.mass_blocks is None   # the slide leaves the arm's plane
     a = integrate(moving, 0.0, 0.05, SolverSettings())
     b = integrate_compiled(moving, 0.0, 0.05, SolverSettings())
     assert b.stats["backend"].startswith("scipy (the compiled backend's fallback")

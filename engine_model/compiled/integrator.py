@@ -4,8 +4,9 @@ Same arguments, same `Trajectory` (samples, events, status, message, failed_mesh
 and the same semantics (see integrate.py's docstring). What differs:
 - method: DOP853 only; another ``settings.method`` raises EngineModelError (a silent
   fallback would make a benchmark or a sweep measure something else than it says);
-- a configuration-dependent mass matrix (``sys.constant_mass`` False) runs on the scipy
-  path (engine_model.integrate.integrate), and ``stats["backend"]`` says so;
+- a configuration-dependent mass matrix whose varying blocks are not planar trees
+  (``sys.mass_blocks`` None, engine_model/mass_blocks.py) runs on the scipy path
+  (engine_model.integrate.integrate), and ``stats["backend"]`` says so;
 - ``stats["backend"]`` is "compiled" otherwise.
 """
 from __future__ import annotations
@@ -44,9 +45,9 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
     if settings.method != "DOP853":
         raise EngineModelError(f"the compiled backend supports method 'DOP853' only, got "
                                f"'{settings.method}'; use backend 'scipy' for other methods")
-    if not sys.constant_mass:
+    if not sys.constant_mass and sys.mass_blocks is None:
         traj = integrate(sys, t_start, t_end, settings, abort, sink, chunk_rows)
-        traj.stats["backend"] = FALLBACK_NOTE
+        traj.stats["backend"] = f"{FALLBACK_NOTE[:-1]}: {sys.mass_blocks_note})"
         return traj
     wall = _time.perf_counter()
     h_hyst = settings.hysteresis

@@ -43,6 +43,7 @@ from ..physics.contact import (backlash_damping_force_jit, cam_lift_jit,
 from ..physics.contact import contact_state_jit as contact_state
 from ..physics.journal import film_force_jit, journal_deflection_jit
 from ..physics.loads import drive_motion_jit, harmonic_value_jit
+from ..physics.planar_block import block_solve_jit, planar_block_jit
 from ..physics.tables import hermite_extremes_jit as hermite_extremes
 from ..physics.tables import periodic_spline_jit
 
@@ -83,30 +84,38 @@ FLOAT_FIELDS = ("q0", "omega", "gravity", "minv_val", "mfp_val", "mp_val", "g_va
                 "offset", "offset_back", "drift", "drift_back", "stiffness", "damping", "half",
                 "margin", "cam_scale", "cam_phase", "spring_k", "spring_c", "spring_p",
                 "load_torque", "load_scale", "load_phase", "harm", "drive_speed",
-                "drive_scale", "tab_knots", "tab_coef", "damping_apart", "journal")
+                "drive_scale", "tab_knots", "tab_coef", "damping_apart", "journal",
+                "block_f")
 INT_FIELDS = ("free_dof", "minv_ptr", "minv_idx", "mfp_ptr", "mfp_idx", "mp_ptr", "mp_idx",
               "g_ptr", "g_idx", "gb_ptr", "gb_idx", "law", "switching", "two_sided", "cam_dof",
               "cam_tab", "kvar_dof", "kvar_tab", "spring_dof", "load_dof", "load_angle_dof",
               "load_kind", "load_tab", "harm_ptr", "drive_dof", "drive_tab", "tab_nint",
-              "tab_kstart", "tab_cstart", "drive_flank", "journal_of", "journal_dof")
+              "tab_kstart", "tab_cstart", "drive_flank", "journal_of", "journal_dof",
+              "block_i")
 (Q0, OMEGA, GRAVITY, MINV_VAL, MFP_VAL, MP_VAL, G_VAL, GB_VAL, OFFSET, OFFSET_BACK, DRIFT,
  DRIFT_BACK, STIFFNESS, DAMPING, HALF) = range(8, 23)
 (MARGIN, CAM_SCALE, CAM_PHASE, SPRING_K, SPRING_C, SPRING_P, LOAD_TORQUE, LOAD_SCALE,
  LOAD_PHASE, HARM, DRIVE_SPEED, DRIVE_SCALE, TAB_KNOTS, TAB_COEF, DAMPING_APART,
  JOURNAL) = range(23, 39)
+BLOCK_F = 39
 (FREE_DOF, MINV_PTR, MINV_IDX, MFP_PTR, MFP_IDX, MP_PTR, MP_IDX, G_PTR, G_IDX, GB_PTR, GB_IDX,
- LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(39, 54)
+ LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(40, 55)
 (CAM_TAB, KVAR_DOF, KVAR_TAB, SPRING_DOF, LOAD_DOF, LOAD_ANGLE_DOF, LOAD_KIND, LOAD_TAB,
- HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK) = range(54, 69)
-JOURNAL_OF, JOURNAL_DOF = 69, 70
-N_HEADER = 71
+ HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK) = range(55, 70)
+JOURNAL_OF, JOURNAL_DOF, BLOCK_I = 70, 71, 72
+N_HEADER = 73
 NJOURNAL = 7                 # the count I[7]: journals; per journal JOURNAL_FLOATS numbers
 JOURNAL_FLOATS = 5           # at F[journal + 5 i]: clearance, viscosity (0: no film), length,
                              # diameter, eccentricity limit; I[journal_dof + 3 i]: x, y,
                              # rotation; I[journal_of + j]: element j's journal, or -1
 
-assert (JOURNAL == HEADER + len(FLOAT_FIELDS) - 1
-        and JOURNAL_DOF == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
+# the varying mass blocks (pack.py, physics/planar_block.py): I[block_i:] = nblock, the
+# block pointers (nblock + 1), then per block joint its dof, parent in the block (-1: the
+# base) and drive (-1: free); F[block_f:] = twists (3 per joint), centres of mass (2),
+# masses, polar inertias, then the gravity in each block's plane (2 per block)
+
+assert (BLOCK_F == HEADER + len(FLOAT_FIELDS) - 1
+        and BLOCK_I == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
 
 # rows of the work array: q, v, generalized force Q, F G, accelerations, then per element
 # force, spring force, deflection, rate, cam slope, stiffness-factor slope; drive
@@ -265,6 +274,60 @@ def journal_forces(F, I, w):
 
 
 @njit(cache=True, error_model="numpy")
+def mass_blocks(F, I, w):
+    """The varying mass blocks (rhs.py `RightHandSide.accelerations`): Q_b += g_b - b
+    (their constant gravity is packed as 0), a_f from M_b a = Q_b with the drives' a_p,
+    into w; returns sum M_b[p, :] a_b v_p over the blocks' drives (pack.py zeroes their
+    constant rows)."""
+    ob = I[BLOCK_I]
+    nblock = I[ob]
+    if nblock == 0:
+        return 0.0
+    total = I[ob + 1 + nblock]
+    odof = ob + 2 + nblock
+    opar = odof + total
+    odrv = opar + total
+    of = I[BLOCK_F]
+    power = 0.0
+    for blk in range(nblock):
+        start = I[ob + 1 + blk]
+        n = I[ob + 2 + blk] - start
+        q = np.empty(n)
+        v = np.empty(n)
+        free = np.empty(n, np.bool_)
+        for k in range(n):
+            dof = I[odof + start + k]
+            q[k] = w[W_Q, dof]
+            v[k] = w[W_V, dof]
+            free[k] = I[odrv + start + k] < 0
+        M = np.empty(n * n)
+        b = np.empty(n)
+        g = np.empty(n)
+        planar_block_jit(n, I[opar + start: opar + start + n],
+                         F[of + 3 * start: of + 3 * (start + n)],
+                         F[of + 5 * total + start: of + 5 * total + start + n],
+                         F[of + 3 * total + 2 * start: of + 3 * total + 2 * (start + n)],
+                         F[of + 6 * total + start: of + 6 * total + start + n],
+                         F[of + 7 * total + 2 * blk], F[of + 7 * total + 2 * blk + 1],
+                         q, v, M, b, g, np.empty(12 * n))
+        r = np.empty(n)
+        for k in range(n):
+            dof = I[odof + start + k]
+            w[W_GQ, dof] += g[k] - b[k]
+            r[k] = w[W_GQ, dof] if free[k] else w[W_A, dof]
+        block_solve_jit(n, M, r, free, np.empty(n * n))
+        for k in range(n):
+            if free[k]:
+                w[W_A, I[odof + start + k]] = r[k]
+            else:
+                acc = 0.0
+                for l in range(n):
+                    acc += M[k * n + l] * r[l]
+                power += acc * v[k]
+    return power
+
+
+@njit(cache=True, error_model="numpy")
 def rhs(F, I, state, t, x, out, w):
     """f(t, x) for the contact states ``state`` (rhs.py `RightHandSide.batch`) into out.
     Returns -1, or where f is not finite as RightHandSide.__call__ names it: the first
@@ -381,7 +444,7 @@ def rhs(F, I, state, t, x, out, w):
         for k in range(I[optr + r], I[optr + r + 1]):
             acc += w[W_RF, I[oidx + k]] * F[oval + k]
         w[W_A, I[ofree + r]] = acc
-    p_drive = 0.0
+    p_drive = mass_blocks(F, I, w)        # the varying blocks' a, their drives' M_p a v_p
     optr, oidx, oval = I[MP_PTR], I[MP_IDX], I[MP_VAL]
     for p in range(nd):
         acc = 0.0

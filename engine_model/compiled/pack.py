@@ -79,10 +79,13 @@ class _Tables:
 
 
 def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
-    """The arrays of ``sys`` for the compiled kernels (constant mass matrix only)."""
-    if not sys.constant_mass:
-        raise ValueError("the compiled kernels need a constant mass matrix")
+    """The arrays of ``sys`` for the compiled kernels (a constant mass matrix, or one whose
+    varying blocks are planar trees: ``sys.mass_blocks``)."""
+    if not sys.constant_mass and sys.mass_blocks is None:
+        raise ValueError(f"the compiled kernels need a constant mass matrix or planar varying "
+                         f"blocks: {sys.mass_blocks_note}")
     nv, nm = sys.nv, sys.nmesh
+    block_f, block_i, in_block = _blocks(sys)
     tables = _Tables()
     drive_dof = _i(sys.drive_dof)
     if len(drive_dof):
@@ -95,9 +98,17 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
         minv = sys.mass_inverse
         mfp = np.zeros((nv, 0))
         mp = np.zeros((0, nv))
-    minv_ptr, minv_idx, minv_val = _csr(np.asarray(minv).reshape(len(free), len(free)))
-    mfp_ptr, mfp_idx, mfp_val = _csr(np.asarray(mfp).reshape(len(free), len(drive_dof)))
-    mp_ptr, mp_idx, mp_val = _csr(np.asarray(mp).reshape(len(drive_dof), nv))
+    # the varying blocks' entries (M at q0 is block-diagonal) go: kernels.mass_blocks
+    # solves them per evaluation
+    minv = np.where(in_block[free][:, None] | in_block[free][None, :], 0.0,
+                    np.asarray(minv).reshape(len(free), len(free)))
+    mfp = np.where(in_block[free][:, None] | in_block[drive_dof][None, :], 0.0,
+                   np.asarray(mfp).reshape(len(free), len(drive_dof)))
+    mp = np.where(in_block[drive_dof][:, None] | in_block[None, :], 0.0,
+                  np.asarray(mp).reshape(len(drive_dof), nv))
+    minv_ptr, minv_idx, minv_val = _csr(minv)
+    mfp_ptr, mfp_idx, mfp_val = _csr(mfp)
+    mp_ptr, mp_idx, mp_val = _csr(mp)
     g_ptr, g_idx, g_val = _csr(np.asarray(sys.mesh_jacobian).reshape(nm, nv))
     gb_ptr, gb_idx, gb_val = _csr(np.asarray(sys.mesh_jacobian_back).reshape(nm, nv))
     half = _f(sys.mesh_half_backlash)
@@ -126,7 +137,8 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
     journal_of = np.full(nm, -1, np.int64)
     journal_of[sys.journal_element] = np.arange(len(sys.journal_element))
     fields = dict(
-        q0=_f(sys.q0), omega=_f(sys.omega_nominal), gravity=_f(sys.gravity_force),
+        q0=_f(sys.q0), omega=_f(sys.omega_nominal),
+        gravity=_f(np.where(in_block, 0.0, sys.gravity_force)),
         free_dof=free, minv_ptr=minv_ptr, minv_idx=minv_idx, minv_val=minv_val,
         mfp_ptr=mfp_ptr, mfp_idx=mfp_idx, mfp_val=mfp_val,
         mp_ptr=mp_ptr, mp_idx=mp_idx, mp_val=mp_val,
@@ -155,10 +167,27 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
                                     sys.journal_eccentricity_limit])),
         journal_dof=_i(np.column_stack([sys.journal_x_dof, sys.journal_y_dof,
                                         sys.journal_rotation_dof])),
-        journal_of=_i(journal_of))
+        journal_of=_i(journal_of), block_f=block_f, block_i=block_i)
     counts = [nv, nm, len(free), len(drive_dof), len(sys.spring_dof), nload,
               int(np.sum(tab_nint)), len(sys.journal_element)]
     return flatten(fields, counts)
+
+
+def _blocks(sys: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """kernels.py's block_f and block_i fields of ``sys.mass_blocks``, and a bool per joint:
+    in a varying block."""
+    in_block = np.zeros(sys.nv, bool)
+    blocks = None if sys.constant_mass else sys.mass_blocks
+    if blocks is None:
+        return np.zeros(0), _i([0]), in_block
+    in_block[blocks.dof] = True
+    drive_of = np.full(sys.nv, -1)
+    drive_of[sys.drive_dof] = np.arange(len(sys.drive_dof))
+    block_i = _i(np.concatenate([[blocks.count], blocks.ptr, blocks.dof, blocks.parent,
+                                 drive_of[blocks.dof]]))
+    block_f = _f(np.concatenate([_f(blocks.twist), _f(blocks.com), blocks.mass,
+                                 blocks.inertia, _f(blocks.gravity)]))
+    return block_f, block_i, in_block
 
 
 def flatten(fields: dict, counts: list[int]) -> tuple[np.ndarray, np.ndarray]:
