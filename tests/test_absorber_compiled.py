@@ -248,3 +248,57 @@ def test_compiled_and_scipy_right_hand_sides_are_pinocchios(tree, drive):
         got = np.zeros_like(x)
         assert kernels.rhs(F, I, state, t, x, got, w) == -1
         np.testing.assert_allclose(got, batch, rtol=0, atol=margin)
+
+
+# --- runs: compiled against scipy, energy ---------------------------------------------------
+RTOL = 1e-8
+SPREAD = 30          # tests/test_compiled.py's module docstring: the scatter of global errors
+
+
+def state_error(a, b) -> float:
+    size = np.maximum(np.abs(a.x).max(axis=0), 1e-6)
+    return float(np.max(np.abs(a.x[-1] - b.x[-1]) / size))
+
+
+@pytest.mark.parametrize("drive", [False, True])
+def test_compiled_absorber_runs_are_the_scipy_runs(tree, drive):
+    """tests/test_compiled.py's margins: the scipy path at rtol/10 as reference, the same
+    contact changes (mesh, from, to) on both paths, event times and the final state of the
+    compiled run within SPREAD times the scipy run's own error (or SPREAD rtol)."""
+    from engine_model.compiled import integrate_compiled
+    from engine_model.integrate import SolverSettings, integrate
+    sys_ = quiet_system(absorbed_pair(tree, damping=0.05, drive=drive))
+    a = integrate(sys_, 0.0, 0.02, SolverSettings(rtol=RTOL))
+    b = integrate_compiled(sys_, 0.0, 0.02, SolverSettings(rtol=RTOL))
+    ref = integrate(sys_, 0.0, 0.02, SolverSettings(rtol=RTOL / 10))
+    assert b.stats["backend"] == "compiled"
+    assert a.status == b.status == ref.status == 0
+    assert a.stats["contact_changes"] > 0
+    for run in (b, ref):
+        np.testing.assert_array_equal(run.event_mesh, a.event_mesh)
+        np.testing.assert_array_equal(run.event_from, a.event_from)
+        np.testing.assert_array_equal(run.event_to, a.event_to)
+    dt_a = np.abs(a.event_t - ref.event_t).max()
+    dt_b = np.abs(b.event_t - ref.event_t).max()
+    assert dt_b <= SPREAD * max(dt_a, RTOL * 0.02), (dt_b, dt_a)
+    e_a, e_b = state_error(a, ref), state_error(b, ref)
+    assert e_b <= SPREAD * max(e_a, RTOL), (e_b, e_a)
+
+
+@pytest.mark.parametrize("drive", [False, True])
+def test_undamped_absorber_balances_energy_on_the_compiled_path(tree, drive):
+    """No damper anywhere (mesh, bearings, swings) and no gravity: kinetic + potential energy
+    changes by the loads' and the drive's work, to 1e-6 of the work (issue 17), with the
+    teeth separating and meeting again (the contact changes exercise every state)."""
+    from engine_model.simulate import simulate
+    from engine_model.loader import load_model
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = load_model(absorbed_pair(tree, drive=drive, gravity="0 0 0"))
+    run = simulate(model, t_end=0.05, rtol=1e-10, backend="compiled")
+    assert run.stats.backend == "compiled"
+    scale = max(np.abs(run.work_in).max(), np.abs(run.kinetic_energy - run.kinetic_energy[0]).max())
+    assert scale > 0 and run.dissipated[-1] == 0.0
+    assert len(run.event_t) > 0
+    assert np.abs(run.energy_balance_error()).max() <= 1e-6 * scale
