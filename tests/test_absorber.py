@@ -253,7 +253,7 @@ def test_free_swing_on_a_steadily_turning_rotor_is_the_exact_pendulum(folder, am
     else:
         assert period / linear - 1 == pytest.approx(0.0663, abs=5e-4)
     assert np.abs(run.energy_balance_error()).max() <= 1e-6 * np.abs(run.work_in).max()
-    assert run.stats["backend"].startswith("scipy")     # configuration-dependent mass matrix
+    assert run.stats["backend"] == "compiled"     # the planar mass block (mass_blocks.py)
 
 
 # --- the element and its bodies: one-line errors naming file, line and thing -----------------
