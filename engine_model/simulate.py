@@ -20,7 +20,9 @@ RECORDS = ("all", "window")
 
 def resolve_backend(backend: str, method: str = "DOP853") -> str:
     """"auto" is the compiled loop when numba is installed and the method is DOP853 (the
-    one it implements), else scipy; "scipy" and "compiled" are taken as given."""
+    one it implements), else scipy; "scipy" and "compiled" are taken as given. The compiled
+    loop runs models with pendulum absorbers too (their varying mass blocks are planar,
+    engine_model/mass_blocks.py) and hands a non-planar varying mass matrix to scipy."""
     from .errors import EngineModelError
     if backend not in BACKENDS:
         raise EngineModelError(f"unknown backend '{backend}'; choose one of "

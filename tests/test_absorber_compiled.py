@@ -53,11 +53,16 @@ def gear(name, x, mass, izz, teeth):
 ABSORBER = Absorber("g2", 3, 0.05, 0.04, 0.01, inertia=1e-6)
 
 
-def absorbed_pair(tree, *, damping=0.0, drive=False, gravity="0 -9.81 0", absorber=ABSORBER):
+SPEEDS = {"g1_rot": -100.0, "g2_rot": 50.0}       # rad/s: the mesh's ratio is 2
+
+
+def absorbed_pair(tree, *, damping=0.0, drive=None, gravity="0 -9.81 0", absorber=ABSORBER):
     """A geared pair on bearings, the large gear carrying a pendulum absorber, gravity in
-    the gear plane; undamped unless ``damping`` (mesh damping ratio)."""
+    the gear plane; undamped unless ``damping`` (mesh damping ratio); ``drive``: the joint
+    held at its speed (g1_rot: outside the varying block, g2_rot: in it), else a harmonic
+    load on g1."""
     centre = 90 * 0.0035 / 2
-    excitation = ('<em:drive joint="g1_rot" speed="-100"/>' if drive else
+    excitation = (f'<em:drive joint="{drive}" speed="{SPEEDS[drive]!r}"/>' if drive else
                   '<em:load name="T1" joint="g1_rot" mean="2"><em:harmonic order="3" '
                   'amplitude="1.5" phase="0.3"/></em:load>')
     text = (f'<?xml version="1.0"?>\n<robot name="absorbed" {NS}>\n<link name="world"/>'
@@ -219,11 +224,12 @@ def scaled_condition(M):
     return np.linalg.cond(d[:, None] * M * d[None, :])
 
 
-@pytest.mark.parametrize("drive", [False, True])
+@pytest.mark.parametrize("drive", [None, "g1_rot", "g2_rot"])
 def test_compiled_and_scipy_right_hand_sides_are_pinocchios(tree, drive):
     """At random states: the batch path and the compiled rhs with the planar blocks against
-    f from Pinocchio's whole-model M(q) (drives inside and outside no block here: g1 is
-    driven). Margins: the accelerations solve M a = Q; the two M and b differ by <= 128 eps
+    f from Pinocchio's whole-model M(q), free, with a drive outside the block (g1) and
+    in it (g2: its prescribed acceleration enters the block's solve through M_b[f, p]
+    and its torque is M_b[p, :] a - Q_p). Margins: the accelerations solve M a = Q; the two M and b differ by <= 128 eps
     (above), so a differs by kappa 128 eps relative to the largest entry, with kappa the
     diagonally scaled condition of M(q) (about 1.3 here), the work rates likewise
     (measured: 19 eps batch against Pinocchio, 3 eps compiled against batch)."""
@@ -260,7 +266,7 @@ def state_error(a, b) -> float:
     return float(np.max(np.abs(a.x[-1] - b.x[-1]) / size))
 
 
-@pytest.mark.parametrize("drive", [False, True])
+@pytest.mark.parametrize("drive", [None, "g1_rot", "g2_rot"])
 def test_compiled_absorber_runs_are_the_scipy_runs(tree, drive):
     """tests/test_compiled.py's margins: the scipy path at rtol/10 as reference, the same
     contact changes (mesh, from, to) on both paths, event times and the final state of the
@@ -285,7 +291,7 @@ def test_compiled_absorber_runs_are_the_scipy_runs(tree, drive):
     assert e_b <= SPREAD * max(e_a, RTOL), (e_b, e_a)
 
 
-@pytest.mark.parametrize("drive", [False, True])
+@pytest.mark.parametrize("drive", [None, "g1_rot", "g2_rot"])
 def test_undamped_absorber_balances_energy_on_the_compiled_path(tree, drive):
     """No damper anywhere (mesh, bearings, swings) and no gravity: kinetic + potential energy
     changes by the loads' and the drive's work, to 1e-6 of the work (issue 17), with the
