@@ -162,16 +162,9 @@ def block_terms(sys: System, q: np.ndarray, v: np.ndarray):
     for i in range(blocks.count):
         s = blocks.block(i)
         dof = blocks.dof[s]
-        n = len(dof)
-        M = np.empty(q.shape[:-1] + (n, n))
-        b = np.empty(q.shape[:-1] + (n,))
-        g = np.empty_like(b)
-        for at in np.ndindex(q.shape[:-1]):
-            M[at], b[at], g[at] = planar_block(blocks.parent[s], blocks.twist[s],
-                                               blocks.mass[s], blocks.com[s],
-                                               blocks.inertia[s], blocks.gravity[i],
-                                               q[at][dof], v[at][dof])
-        out.append((dof, M, b, g))
+        out.append((dof, *planar_block(blocks.parent[s], blocks.twist[s], blocks.mass[s],
+                                       blocks.com[s], blocks.inertia[s], blocks.gravity[i],
+                                       q[..., dof], v[..., dof])))
     return out
 
 
@@ -255,6 +248,21 @@ class RightHandSide:
         for dof, Mb, _, _ in block_terms(sys, q, np.zeros_like(q)):
             M[np.ix_(dof, dof)] = Mb
         return M
+
+    def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """v M(q) v / 2 of states (..., nv) (J)."""
+        sys = self.sys
+        if self._kin is not None:
+            return np.array([0.5 * v_ @ self._kin.mass_matrix(q_) @ v_
+                             for q_, v_ in zip(q.reshape(-1, sys.nv), v.reshape(-1, sys.nv))]
+                            ).reshape(q.shape[:-1])
+        kinetic = 0.5 * np.sum((v @ sys.mass_matrix) * v, axis=-1)
+        if not sys.constant_mass:         # the blocks' M(q) in place of their M(q0)
+            for dof, Mb, _, _ in block_terms(sys, q, v):
+                vb = v[..., dof]
+                Mb = Mb - sys.mass_matrix[np.ix_(dof, dof)]
+                kinetic = kinetic + 0.5 * np.einsum("...i,...ij,...j->...", vb, Mb, vb)
+        return kinetic
 
     def forces(self, t, x):
         """Generalized forces and the pieces of the power balance (batch path)."""

@@ -58,11 +58,7 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
     a = traj.xdot[:, nv:2 * nv].copy()
     if len(sys.drive_dof):
         a[:, sys.drive_dof] = drive_motion(sys, k.q)[1]
-    if sys.constant_mass:
-        kinetic = 0.5 * np.sum((k.v @ sys.mass_matrix) * k.v, axis=1)
-    else:
-        rhs = RightHandSide(sys, traj.state[0])
-        kinetic = np.array([0.5 * v @ rhs.mass_matrix(q) @ v for q, v in zip(k.q, k.v)])
+    kinetic = RightHandSide(sys, traj.state[0]).kinetic_energy(k.q, k.v)
     b = sys.spring_dof
     potential = (np.sum(0.5 * sys.spring_stiffness * k.q[:, b] ** 2
                         + sys.spring_preload * k.q[:, b], axis=1)

@@ -29,25 +29,15 @@ from engine_model.physics.planar_block import (block_solve, block_solve_jit, pla
                                                planar_block_jit)
 from engine_model.spec.writer import absorber_bodies, absorber_element
 from engine_model.system import build_system
+from test_compiled import gear as compiled_gear
 
 EPS = np.finfo(float).eps
 NS = 'xmlns:em="urn:engine-model:gear-train:1"'
 
 
 def gear(name, x, mass, izz, teeth):
-    return f"""
-  <link name="{name}_cx"/><link name="{name}_cy"/>
-  <link name="{name}"><inertial><mass value="{mass}"/>
-    <inertia ixx="{izz / 2}" iyy="{izz / 2}" izz="{izz}" ixy="0" ixz="0" iyz="0"/></inertial>
-    <em:gear teeth="{teeth}" module="0.0035" pressure_angle="20" face_width="0.02"/></link>
-  <joint name="{name}_x" type="prismatic"><parent link="world"/><child link="{name}_cx"/>
-    <origin xyz="{x!r} 0 0"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
-    <em:bearing stiffness="5e6" damping="0"/></joint>
-  <joint name="{name}_y" type="prismatic"><parent link="{name}_cx"/><child link="{name}_cy"/>
-    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
-    <em:bearing stiffness="5e6" damping="0"/></joint>
-  <joint name="{name}_rot" type="continuous"><parent link="{name}_cy"/><child link="{name}"/>
-    <axis xyz="0 0 1"/></joint>"""
+    """test_compiled's gear on x, y bearings, the bearings undamped (the energy balance)."""
+    return compiled_gear(name, x, mass, izz, teeth).replace('damping="500"', 'damping="0"')
 
 
 ABSORBER = Absorber("g2", 3, 0.05, 0.04, 0.01, inertia=1e-6)
@@ -60,11 +50,12 @@ def absorbed_pair(tree, *, damping=0.0, drive=None, gravity="0 -9.81 0", absorbe
     """A geared pair on bearings, the large gear carrying a pendulum absorber, gravity in
     the gear plane; undamped unless ``damping`` (mesh damping ratio); ``drive``: the joint
     held at its speed (g1_rot: outside the varying block, g2_rot: in it), else a harmonic
-    load on g1."""
+    load on g1 (also when g2 is driven)."""
     centre = 90 * 0.0035 / 2
-    excitation = (f'<em:drive joint="{drive}" speed="{SPEEDS[drive]!r}"/>' if drive else
-                  '<em:load name="T1" joint="g1_rot" mean="2"><em:harmonic order="3" '
-                  'amplitude="1.5" phase="0.3"/></em:load>')
+    excitation = (f'<em:drive joint="{drive}" speed="{SPEEDS[drive]!r}"/>' if drive else "")
+    if drive != "g1_rot":
+        excitation += ('<em:load name="T1" joint="g1_rot" mean="2"><em:harmonic order="3" '
+                       'amplitude="1.5" phase="0.3"/></em:load>')
     text = (f'<?xml version="1.0"?>\n<robot name="absorbed" {NS}>\n<link name="world"/>'
             + gear("g1", 0.0, 0.75, 0.0009, 30) + gear("g2", centre, 3.5, 0.022, 60)
             + "\n".join("  " + line for line in absorber_bodies(absorber))

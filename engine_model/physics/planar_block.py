@@ -35,60 +35,71 @@ __all__ = ["block_solve", "block_solve_jit", "planar_block", "planar_block_jit"]
 
 
 def _perp(x: np.ndarray) -> np.ndarray:
-    return np.array([-x[1], x[0]])
+    return np.stack([-x[..., 1], x[..., 0]], axis=-1)
 
 
-def _rotate(angle: float, x: np.ndarray) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([c * x[0] - s * x[1], s * x[0] + c * x[1]])
+def _rotate(angle: np.ndarray, x: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * x[..., 0] - s * x[..., 1], s * x[..., 0] + c * x[..., 1]], axis=-1)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
 
 
 def planar_block(parent, twist, mass, com, inertia, gravity, q, v):
-    """(M_b, b, g) of one block at joint coordinates ``q`` and velocities ``v`` (n,):
-    M_b a + b = Q + g is the block's part of the equations of motion."""
-    n = len(q)
-    psi = np.zeros(n)                     # P_j = (rotation psi, translation t)
-    t = np.zeros((n, 2))
-    xi = np.zeros((n, 3))                 # current twists
-    V = np.zeros((n, 3))                  # twist of the subtree of j
-    Vd = np.zeros((n, 2))                 # its rate at zero acceleration (no rotation part)
+    """(M_b, b, g) of one block at joint coordinates ``q`` and velocities ``v`` (..., n):
+    M_b (..., n, n), b and g (..., n); M_b a + b = Q + g is the block's part of the
+    equations of motion."""
+    q, v = np.asarray(q, float), np.asarray(v, float)
+    n = q.shape[-1]
+    shape = q.shape[:-1]
+    psi = np.zeros(shape + (n,))          # P_j = (rotation psi, translation t)
+    t = np.zeros(shape + (n, 2))
+    xi = np.zeros(shape + (n, 3))         # current twists
+    V = np.zeros(shape + (n, 3))          # twist of the subtree of j
+    Vd = np.zeros(shape + (n, 2))         # its rate at zero acceleration (no rotation part)
     for j in range(n):
         p = parent[j]
-        psi_p, t_p = (psi[p], t[p]) if p >= 0 else (0.0, np.zeros(2))
-        V_p, Vd_p = (V[p], Vd[p]) if p >= 0 else (np.zeros(3), np.zeros(2))
+        psi_p, t_p = (psi[..., p], t[..., p, :]) if p >= 0 else (0.0, np.zeros(2))
+        V_p = V[..., p, :] if p >= 0 else np.zeros(3)
+        Vd_p = Vd[..., p, :] if p >= 0 else np.zeros(2)
         w0, u = twist[j, 0], twist[j, 1:]
-        xi[j, 0] = w0
-        xi[j, 1:] = _rotate(psi_p, u) - w0 * _perp(t_p)
+        xi[..., j, 0] = w0
+        xi[..., j, 1:] = _rotate(psi_p, u) - w0 * _perp(t_p)
         if w0 != 0.0:                     # exp: a turn by w0 q about o = perp(u) / w0
-            phi = w0 * q[j]
+            phi = w0 * q[..., j]
             o = _perp(u) / w0
             t_e = o - _rotate(phi, o)
         else:
-            phi, t_e = 0.0, q[j] * u
-        psi[j] = psi_p + phi
-        t[j] = _rotate(psi_p, t_e) + t_p
-        V[j] = V_p + xi[j] * v[j]
-        Vd[j] = Vd_p + (V_p[0] * _perp(xi[j, 1:]) - xi[j, 0] * _perp(V_p[1:])) * v[j]
-    M = np.zeros((n, n))
-    b = np.zeros(n)
-    g = np.zeros(n)
+            phi, t_e = 0.0, q[..., j, None] * u
+        psi[..., j] = psi_p + phi
+        t[..., j, :] = _rotate(psi_p, t_e) + t_p
+        V[..., j, :] = V_p + xi[..., j, :] * v[..., j, None]
+        bracket = V_p[..., 0, None] * _perp(xi[..., j, 1:]) - w0 * _perp(V_p[..., 1:])
+        Vd[..., j, :] = Vd_p + bracket * v[..., j, None]
+    M = np.zeros(shape + (n, n))
+    b = np.zeros(shape + (n,))
+    g = np.zeros(shape + (n,))
     for k in range(n):
         if mass[k] == 0.0 and inertia[k] == 0.0:
             continue
-        c = _rotate(psi[k], com[k]) + t[k]
-        v_c = V[k, 1:] + V[k, 0] * _perp(c)
-        a_c = Vd[k] + V[k, 0] * _perp(v_c)
+        c = _rotate(psi[..., k], com[k]) + t[..., k, :]
+        W = V[..., k, 0, None]
+        v_c = V[..., k, 1:] + W * _perp(c)
+        a_c = Vd[..., k, :] + W * _perp(v_c)
         path = []
         i = k
         while i >= 0:
             path.append(i)
             i = parent[i]
-        cols = {i: xi[i, 1:] + xi[i, 0] * _perp(c) for i in path}
+        cols = {i: xi[..., i, 1:] + xi[..., i, 0, None] * _perp(c) for i in path}
         for i in path:
             for l in path:
-                M[i, l] += mass[k] * (cols[i] @ cols[l]) + inertia[k] * xi[i, 0] * xi[l, 0]
-            b[i] += mass[k] * (cols[i] @ a_c)
-            g[i] += mass[k] * (cols[i] @ gravity)
+                M[..., i, l] += (mass[k] * _dot(cols[i], cols[l])
+                                 + inertia[k] * xi[..., i, 0] * xi[..., l, 0])
+            b[..., i] += mass[k] * _dot(cols[i], a_c)
+            g[..., i] += mass[k] * _dot(cols[i], gravity)
     return M, b, g
 
 
