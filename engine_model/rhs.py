@@ -17,7 +17,7 @@ from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipat
                               contact_force, select_flank, spring_force, stiffness_variation_force)
 from .physics.journal import film_force, journal_deflection
 from .physics.loads import drive_motion, load_torques
-from .physics.planar_block import block_solve, planar_block
+from .physics.planar_block import block_solve, planar_block, planar_block_jit
 from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .kinematics import Kinematics
 from .system import System
@@ -158,6 +158,8 @@ def block_terms(sys: System, q: np.ndarray, v: np.ndarray):
     """(dofs, M_b, b, g) of each varying mass block (planar_block.py) at one configuration
     q and velocity v (nv,), or at many (..., nv): then M_b (..., n, n), b and g (..., n)."""
     blocks = sys.mass_blocks
+    if q.ndim == 1:          # one state (the stepper): the twin, compiled where numba is
+        return [(dof, *_one_block(flat, q[dof], v[dof])) for dof, flat in _flat_blocks(sys)]
     out = []
     for i in range(blocks.count):
         s = blocks.block(i)
@@ -166,6 +168,30 @@ def block_terms(sys: System, q: np.ndarray, v: np.ndarray):
                                        blocks.com[s], blocks.inertia[s], blocks.gravity[i],
                                        q[..., dof], v[..., dof])))
     return out
+
+
+@lru_cache(maxsize=16)       # System is frozen and hashed by identity
+def _flat_blocks(sys: System):
+    """Per block: its dofs and planar_block_jit's flat arguments."""
+    blocks = sys.mass_blocks
+    out = []
+    for i in range(blocks.count):
+        s = blocks.block(i)
+        flat = (np.ascontiguousarray(blocks.parent[s]),
+                np.ascontiguousarray(blocks.twist[s]).ravel(),
+                np.ascontiguousarray(blocks.mass[s]), np.ascontiguousarray(blocks.com[s]).ravel(),
+                np.ascontiguousarray(blocks.inertia[s]), float(blocks.gravity[i, 0]),
+                float(blocks.gravity[i, 1]))
+        out.append((blocks.dof[s], flat))
+    return out
+
+
+def _one_block(flat, q, v):
+    n = len(q)
+    M, b, g = np.empty(n * n), np.empty(n), np.empty(n)
+    planar_block_jit(n, *flat, np.ascontiguousarray(q), np.ascontiguousarray(v), M, b, g,
+                     np.empty(12 * n))
+    return M.reshape(n, n), b, g
 
 
 def _block_accelerations(sys: System, k: Kinematic, Q: np.ndarray):
