@@ -92,9 +92,10 @@ def varying_blocks(kin: Kinematics, samples: list[np.ndarray], M0: np.ndarray,
                 return None, f"joint '{name}': more than one velocity in a varying mass block"
             w, v = c[3:], c[:3]
             size = max(np.linalg.norm(w), np.linalg.norm(v))
-            if (np.linalg.norm(w - n * (n @ w)) > PLANAR_RTOL * size
-                    or abs(v @ n) > PLANAR_RTOL * max(size, np.linalg.norm(w) * 1.0)):
-                return None, (f"joint '{name}': its axis is not normal to the plane of its "
+            if np.linalg.norm(w - n * (n @ w)) > PLANAR_RTOL * size or abs(v @ n) > PLANAR_RTOL * size:
+                what = ("its axis is not normal to" if np.linalg.norm(w) > 0
+                        else "its axis is not in")
+                return None, (f"joint '{name}': {what} the plane of the rotations of its "
                               f"varying mass block (not planar)")
             up = model.parents[j]
             if up != 0 and up not in local:

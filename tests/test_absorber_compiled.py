@@ -19,6 +19,8 @@ the row's largest entry (measured: equal bit for bit).
 """
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -80,15 +82,10 @@ def pinocchio_terms(kin, q, v):
 
 
 def block_terms(sys_, q, v):
-    blocks = sys_.mass_blocks
-    out = []
-    for i in range(blocks.count):
-        s = blocks.block(i)
-        dof = blocks.dof[s]
-        out.append((dof, *planar_block(blocks.parent[s], blocks.twist[s], blocks.mass[s],
-                                       blocks.com[s], blocks.inertia[s], blocks.gravity[i],
-                                       q[dof], v[dof])))
-    return out
+    """rhs.block_terms of one state through the numpy reference (a batch of one; one
+    state alone goes through the twin)."""
+    from engine_model.rhs import block_terms as batch_terms
+    return [(dof, M[0], b[0], g[0]) for dof, M, b, g in batch_terms(sys_, q[None], v[None])]
 
 
 def test_the_absorber_block_is_found_as_one_planar_block(tree):
@@ -299,3 +296,27 @@ def test_undamped_absorber_balances_energy_on_the_compiled_path(tree, drive):
     assert scale > 0 and run.dissipated[-1] == 0.0
     assert len(run.event_t) > 0
     assert np.abs(run.energy_balance_error()).max() <= 1e-6 * scale
+
+
+def test_a_varying_block_that_is_not_planar_stays_on_scipy_and_says_why(tree):
+    """A pendulum body whose pivot axis is tilted out of the gear plane: the block is
+    refused in one line naming the joint, the compiled backend hands the run to scipy and says so."""
+    from engine_model.compiled import integrate_compiled
+    from engine_model.integrate import SolverSettings
+    path = absorbed_pair(tree)
+    text = path.read_text()
+    old = ('<joint name="g2_pendulum2_pivot" type="revolute"><parent link="g2"/><child '
+           'link="g2_pendulum2"/>')
+    assert old in text
+    start = text.index(old)
+    end = text.index("</joint>", start)
+    tilted = text[start:end].replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0.6 0.8"/>')
+    # without the <em:absorber> element, which would refuse the tilted pivot itself
+    path.write_text(re.sub(r"<em:absorber[^>]*/>", "", text[:start] + tilted + text[end:]))
+    sys_ = quiet_system(path)
+    assert sys_.mass_blocks is None
+    assert sys_.mass_blocks_note == ("joint 'g2_pendulum2_pivot': its axis is not normal to "
+                                     "the plane of the rotations of its varying mass block "
+                                     "(not planar)")
+    run = integrate_compiled(sys_, 0.0, 1e-4, SolverSettings())
+    assert run.stats["backend"].endswith(f": {sys_.mass_blocks_note})")
