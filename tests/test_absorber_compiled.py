@@ -22,13 +22,11 @@ from __future__ import annotations
 import re
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from engine_model.absorber import Absorber
 from engine_model.loader import load_model
-from engine_model.physics.planar_block import (block_solve, block_solve_jit, planar_block,
-                                               planar_block_jit)
+from engine_model.physics.planar_block import block_solve, block_solve_jit, planar_block_jit
 from engine_model.spec.writer import absorber_bodies, absorber_element
 from engine_model.system import build_system
 from test_compiled import gear as compiled_gear
