@@ -18,11 +18,12 @@ from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipat
                               contact_force, select_flank, spring_force, stiffness_variation_force)
 from .physics.journal import film_force, journal_deflection
 from .physics.loads import drive_motion, load_torques, ramp_clock
+from .physics.planar_block import block_solve, planar_block, planar_block_jit
 from .physics.tables import periodic_spline_eval, periodic_spline_slope
 from .kinematics import Kinematics
 from .system import System
 
-__all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "drive_motion",
+__all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "block_terms", "drive_motion",
            "element_forces", "journal_film_forces", "kinematics", "load_torques",
            "stiffness_factors"]
 
@@ -155,6 +156,80 @@ def element_forces(sys: System, state: np.ndarray, k: Kinematic):
     return F, Fs, f, f_slope, d, rate
 
 
+def block_terms(sys: System, q: np.ndarray, v: np.ndarray):
+    """(dofs, M_b, b, g) of each varying mass block (planar_block.py) at one configuration
+    q and velocity v (nv,), or at many (..., nv): then M_b (..., n, n), b and g (..., n)."""
+    blocks = sys.mass_blocks
+    if q.ndim == 1:          # one state (the stepper): the twin, compiled where numba is
+        return [(dof, *_one_block(flat, q[dof], v[dof])) for dof, flat in _flat_blocks(sys)]
+    out = []
+    for i in range(blocks.count):
+        s = blocks.block(i)
+        dof = blocks.dof[s]
+        out.append((dof, *planar_block(blocks.parent[s], blocks.twist[s], blocks.mass[s],
+                                       blocks.com[s], blocks.inertia[s], blocks.gravity[i],
+                                       q[..., dof], v[..., dof])))
+    return out
+
+
+@lru_cache(maxsize=16)       # System is frozen and hashed by identity
+def _flat_blocks(sys: System):
+    """Per block: its dofs and planar_block_jit's flat arguments."""
+    blocks = sys.mass_blocks
+    out = []
+    for i in range(blocks.count):
+        s = blocks.block(i)
+        flat = (np.ascontiguousarray(blocks.parent[s]),
+                np.ascontiguousarray(blocks.twist[s]).ravel(),
+                np.ascontiguousarray(blocks.mass[s]), np.ascontiguousarray(blocks.com[s]).ravel(),
+                np.ascontiguousarray(blocks.inertia[s]), float(blocks.gravity[i, 0]),
+                float(blocks.gravity[i, 1]))
+        out.append((blocks.dof[s], flat))
+    return out
+
+
+def _one_block(flat, q, v):
+    n = len(q)
+    M, b, g = np.empty(n * n), np.empty(n), np.empty(n)
+    planar_block_jit(n, *flat, np.ascontiguousarray(q), np.ascontiguousarray(v), M, b, g,
+                     np.empty(12 * n))
+    return M.reshape(n, n), b, g
+
+
+def _block_accelerations(sys: System, k: Kinematic, Q: np.ndarray):
+    """RightHandSide.accelerations where the varying part of M is planar blocks: the
+    constant inverse elsewhere (M is block-diagonal, so the blocks' entries of the
+    constant matrices meet only the blocks' rows), a solve of each block per state with
+    Q_b + g_b - b (the blocks' gravity replaces the constant one at q0)."""
+    terms = block_terms(sys, k.q, k.v)
+    Q = np.array(Q, float)
+    for dof, _, b, g in terms:
+        Q[..., dof] += g - sys.gravity_force[dof] - b
+    p = sys.drive_dof
+    a = np.empty_like(Q)
+    if len(p):
+        _, a_p = drive_motion(sys, k.q)
+        f = sys.free_dof
+        a[..., p] = a_p
+        a[..., f] = (Q[..., f] - a_p @ sys.free_drive_mass.T) @ sys.free_mass_inverse.T
+        tau_drive = a @ sys.mass_matrix[:, p] - Q[..., p]
+    else:
+        a = Q @ sys.mass_inverse.T
+        tau_drive = np.zeros(Q.shape[:-1] + (0,))
+    driven = np.isin(np.arange(sys.nv), p)
+    slot = np.full(sys.nv, -1)
+    slot[p] = np.arange(len(p))
+    for dof, M, _, _ in terms:
+        free = ~driven[dof]
+        for at in np.ndindex(Q.shape[:-1]):
+            r = np.where(free, Q[at][dof], a[at][dof])
+            a_b = block_solve(M[at], r, free)
+            a[at + (dof,)] = a_b
+            for j in np.flatnonzero(~free):
+                tau_drive[at + (slot[dof[j]],)] = M[at][j] @ a_b - Q[at][dof[j]]
+    return a, tau_drive
+
+
 class NonFiniteDerivative(ArithmeticError):
     """The right-hand side produced inf or NaN (raised so that a stepper cannot loop on it)."""
 
@@ -174,7 +249,9 @@ class RightHandSide:
     def __init__(self, sys: System, state: np.ndarray):
         self.sys = sys
         self.nfev = 0
-        self._kin = None if sys.constant_mass else Kinematics.from_system(sys)
+        # Pinocchio only where the varying part of M is not planar blocks (mass_blocks.py)
+        self._kin = (None if sys.constant_mass or sys.mass_blocks is not None
+                     else Kinematics.from_system(sys))
         self.state = state
 
     @property
@@ -188,8 +265,32 @@ class RightHandSide:
                                   self.sys.mesh_jacobian)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """M(q) (the constant one when the mass does not depend on the configuration)."""
-        return self.sys.mass_matrix if self._kin is None else self._kin.mass_matrix(q)
+        """M(q) of one configuration (the constant one when the mass does not depend on the
+        configuration; with its varying blocks evaluated where they are planar)."""
+        sys = self.sys
+        if self._kin is not None:
+            return self._kin.mass_matrix(q)
+        if sys.constant_mass:
+            return sys.mass_matrix
+        M = np.array(sys.mass_matrix)
+        for dof, Mb, _, _ in block_terms(sys, q, np.zeros_like(q)):
+            M[np.ix_(dof, dof)] = Mb
+        return M
+
+    def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """v M(q) v / 2 of states (..., nv) (J)."""
+        sys = self.sys
+        if self._kin is not None:
+            return np.array([0.5 * v_ @ self._kin.mass_matrix(q_) @ v_
+                             for q_, v_ in zip(q.reshape(-1, sys.nv), v.reshape(-1, sys.nv))]
+                            ).reshape(q.shape[:-1])
+        kinetic = 0.5 * np.sum((v @ sys.mass_matrix) * v, axis=-1)
+        if not sys.constant_mass:         # the blocks' M(q) in place of their M(q0)
+            for dof, Mb, _, _ in block_terms(sys, q, v):
+                vb = v[..., dof]
+                Mb = Mb - sys.mass_matrix[np.ix_(dof, dof)]
+                kinetic = kinetic + 0.5 * np.einsum("...i,...ij,...j->...", vb, Mb, vb)
+        return kinetic
 
     def forces(self, t, x):
         """Generalized forces and the pieces of the power balance (batch path)."""
@@ -235,6 +336,8 @@ class RightHandSide:
     def accelerations(self, t, x, k, Q):
         """Joint accelerations and the drive torques (what each drive must supply)."""
         sys = self.sys
+        if not sys.constant_mass and self._kin is None:
+            return _block_accelerations(sys, k, Q)
         if sys.constant_mass:
             M = sys.mass_matrix
         else:
