@@ -143,18 +143,12 @@ def test_scissor_preload_exceeds_the_reverse_fip_torque():
     assert keys["preload"] > drawn + inertial
 
 
-@pytest.mark.skipif(not PENDING_SCISSOR, reason="the spec writes scissors now")
-def test_scissor_is_pending_until_the_spec_writes_it(built, tmp_path):
-    assert built[1]["scissor"].pending == PENDING_SCISSOR
-    assert built[1]["scissor"].urdf is None
-    result = CliRunner().invoke(main, ["countermeasures", "--variants", "scissor", "-o",
-                                       str(tmp_path / "s")])
-    assert result.exit_code == 2
-    assert result.stderr == (f"engine-model: error: variant 'scissor': {PENDING_SCISSOR}\n")
-    assert not (tmp_path / "s").exists()          # refused before anything is written
+def test_no_variant_is_pending(built):
+    """Every remedy of the study is expressed by the spec and runs: none is pending."""
+    assert not PENDING_SCISSOR and not PENDING_JOURNAL
+    assert {name: v.pending for name, v in built[1].items() if v.pending} == {}
 
 
-@pytest.mark.skipif(bool(PENDING_SCISSOR), reason="no 'scissor' spec key yet")
 def test_scissor_variant_adds_the_half_its_spring_and_one_flank_mesh(built, baseline):
     model = load(built[1]["scissor"].urdf)
     keys = built[1]["scissor"].remedy
@@ -171,16 +165,8 @@ def test_scissor_variant_adds_the_half_its_spring_and_one_flank_mesh(built, base
     assert len(model.joint_names) == len(baseline.joint_names) + 1
 
 
-@pytest.mark.skipif(not PENDING_JOURNAL, reason="the spec writes journals now")
-def test_bushings_are_pending_until_the_spec_writes_them(built):
-    assert built[1]["bushings"].pending == PENDING_JOURNAL
-
-
-@pytest.mark.skipif(bool(PENDING_JOURNAL), reason="no 'journal' spec key yet")
 def test_bushings_variant_puts_a_journal_on_each_idler(built, baseline):
     variant = built[1]["bushings"]
-    if variant.pending:
-        pytest.skip(variant.pending)          # the journal's dynamics refuse to run
     model = load(variant.urdf)
     assert len(model.journals) == 3
     assert sorted(j.clearance for j in model.journals) == [5e-5] * 3
