@@ -119,7 +119,9 @@ def countermeasure_study(spec, speeds, *, out, variants=None, cycles="auto", set
     """Run (or resume) the study of ``spec`` (urdf/timing_train_i6.toml) at ``speeds`` (rpm)
     into ``out``. ``variants``: names from VARIANTS (default: all, pending ones reported);
     a pending variant named here is a PendingVariant error. ``p_seconds``: the machine's P
-    (docs/performance.md) to give run times in P too."""
+    (docs/performance.md) to give run times in P too. The case files keep every sample
+    (solver "keep": "full" unless given): the losses are integrated over them, and a
+    decimated record (2000 samples/s) would leave several watts to the "rest"."""
     import pandas as pd
     from .sweep import sweep
     named = variants is not None
@@ -144,7 +146,8 @@ def countermeasure_study(spec, speeds, *, out, variants=None, cycles="auto", set
     for variant in (v for v in built if not v.pending):
         folder = out / "runs" / variant.name
         df = sweep(variant.urdf, speeds=list(speeds), cycles=cycles, settle=settle, out=folder,
-                   workers=workers, scheduler=scheduler, solver=solver, progress=progress,
+                   workers=workers, scheduler=scheduler,
+                   solver={"keep": "full", **(solver or {})}, progress=progress,
                    ci=ci, max_cycles=max_cycles)
         frames[variant.name] = (variant, df, folder)
         for m in df.attrs.get("engine_model.sweep", {}).get("meshes", []):

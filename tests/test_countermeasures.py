@@ -233,6 +233,10 @@ def test_study_table_has_impulse_per_mesh_with_intervals_losses_and_run_time(stu
     parts = table[[f"loss_{k}" for k in KINDS + ("rest",)]].sum(axis=1)
     np.testing.assert_allclose(parts, table["loss_total"], rtol=1e-12)
     assert (table["loss_mesh_damping"] > 0).all()
+    # the split integrates over the samples between the steps: the case files keep them all
+    # (a decimated record leaves the quadrature between 2000 samples/s, watts to "rest")
+    for file in sorted((out / "runs").glob("*/cases/*.h5")):
+        assert em.load_run(file).meta["keep"] == "full"
 
 
 def test_study_intervals_are_those_of_engine_model_confidence(study):
