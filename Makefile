@@ -34,7 +34,7 @@ validate: $(STAMP)
 	$(BIN)/python tools/validate.py
 
 # The countermeasure study on the reference engine (docs/countermeasures.md); resumes.
-# The absorber runs on the scipy path (hours per speed): COUNTERMEASURES_VARIANTS=backlash,...
+# All five variants at 15 speeds: about 5 min on 2 cores. COUNTERMEASURES_VARIANTS=scissor,... for fewer.
 COUNTERMEASURES_SPEEDS ?= 600:2000:100
 COUNTERMEASURES_VARIANTS ?= all
 countermeasures: $(STAMP)
