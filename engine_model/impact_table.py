@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rattle import F_MIN_DEFAULT, V_MIN_DEFAULT, impacts
+from .rattle import F_MIN_DEFAULT, V_MIN_DEFAULT, every_impact
 from .results import IMPACT_COLUMNS
 from .run import Run
 
@@ -26,8 +26,8 @@ def impact_table(run: Run, arct: float, window: tuple[float, float] | None = Non
     """The impacts of every element of ``run`` starting in ``window`` ([t0, t1), default:
     the whole run), for ARCT ``arct`` (s)."""
     parts = []
-    for j, mesh in enumerate(run.mesh_names):
-        hit = impacts(run, mesh, arct=arct, v_min=0.0, f_min=0.0, window=window)
+    found = every_impact(run, arct=arct, v_min=0.0, f_min=0.0, window=window)
+    for j, hit in enumerate(found.values()):
         parts.append((hit.t, np.full(len(hit), j), hit.flank, hit.velocity, hit.impulse,
                       hit.peak_force))
     columns = [np.concatenate(c) for c in zip(*parts)] if parts else [np.zeros(0)] * 6

@@ -23,29 +23,21 @@ at every sample, interpolated linearly in time between samples (F is then of deg
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .errors import EngineModelError
-from .physics.contact import ELASTOBACKLASH, contact_force
-from .physics.tables import periodic_spline_eval
+from .rattle_dense import (GL_NODES, GL_WEIGHTS, ContactLaw, DenseRows, MeshDense, RattleError,
+                           contact_law, contact_laws, dense_rows, integrals, mesh_dense,
+                           peaks, polyval, sample_intervals, state_jumps)
 from .run import FLANK_NAMES, Run
+
+# ContactLaw, MeshDense, RattleError, contact_law and mesh_dense are part of this module's API
 
 ARCT_DEFAULT = 0.2e-3   # s: the first force half-wave of the thesis meshes (docs/rattle.md)
 V_MIN_DEFAULT = 0.01    # m/s: below, the teeth settle onto their load rather than strike
 F_MIN_DEFAULT = 10.0    # N: below, the contact is a touch, not a blow
-
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(7)   # exact to degree 13: F^2 of a sextic
-_GL_X = 0.5 * (_GL_X + 1.0)       # nodes on [0, 1]
-_GL_W = 0.5 * _GL_W               # weights on [0, 1]
-_LAW_TOLERANCE = 1e-7             # of the largest |F|: the run's law must reproduce its F
-
-
-class RattleError(EngineModelError):
-    """Bad rattle-metric settings, or a Run whose samples cannot give a dense output."""
 
 
 # --- settings --------------------------------------------------------------------------
@@ -109,232 +101,6 @@ def _run_window(run: Run, window) -> tuple[float, float]:
     return t0, t1
 
 
-# --- dense output ----------------------------------------------------------------------
-# Quintic Hermite basis on s in [0, 1], power coefficients s^0 .. s^5, for the data
-# y(0), y'(0), y''(0), y(1), y'(1), y''(1) (derivatives with respect to s).
-_QUINTIC = np.array([[1, 0, 0, -10, 15, -6],
-                     [0, 1, 0, -6, 8, -3],
-                     [0, 0, 0.5, -1.5, 1.5, -0.5],
-                     [0, 0, 0, 10, -15, 6],
-                     [0, 0, 0, -4, 7, -3],
-                     [0, 0, 0, 0.5, -1, 0.5]])
-
-
-def _to_bernstein(n: int) -> np.ndarray:
-    """Power -> Bernstein coefficients of a degree-n polynomial on [0, 1]:
-    b_i = sum_j C(i, j) / C(n, j) c_j (the polynomial lies within their hull)."""
-    return np.array([[math.comb(i, j) / math.comb(n, j) if j <= i else 0.0
-                      for j in range(n + 1)] for i in range(n + 1)])
-
-
-def _quintic(y0, p0, a0, y1, p1, a1, h):
-    """Power coefficients (n, 6), lowest first, in s = (t - t_a) / h, of the quintic through
-    y, dy/dt = p and d2y/dt2 = a at both ends of intervals of length h."""
-    data = np.stack([y0, h * p0, h * h * a0, y1, h * p1, h * h * a1], axis=-1)
-    return data @ _QUINTIC
-
-
-def _derivative(c):
-    """d/ds of power coefficients (n, m), lowest first."""
-    return c[:, 1:] * np.arange(1, c.shape[1])
-
-
-def _polyval(c, s):
-    """Evaluate polynomials c (n, m), lowest power first, at s (n,) or (n, k)."""
-    s = np.asarray(s, float)
-    out = np.zeros(np.broadcast_shapes(s.shape, c.shape[:1] + (1,) * (s.ndim - 1)))
-    for m in range(c.shape[1] - 1, -1, -1):
-        coef = c[:, m] if s.ndim == 1 else c[:, m, None]
-        out = out * s + coef
-    return out
-
-
-@dataclass(frozen=True, eq=False)
-class ContactLaw:
-    """The force law of one contact element as the run carries it (Run.parameters): the
-    solver's contact_force with stiffness ``stiffness[i]`` at sample i (constant, or
-    k f(theta) with the element's stiffness variation at the sample's joint coordinate),
-    damping c, half backlash b and the law code (thesis or elastobacklash)."""
-    stiffness: np.ndarray     # (nt,) N/m
-    damping: float            # N s/m
-    half_backlash: float      # m
-    law: int                  # physics.contact.THESIS or ELASTOBACKLASH
-    varying: bool             # the stiffness follows a variation table
-
-    @property
-    def limited(self) -> bool:
-        return self.law == ELASTOBACKLASH
-
-
-def contact_law(run: Run, mesh: str) -> ContactLaw:
-    """The law of contact element ``mesh`` with the parameters the run carries; RattleError
-    when they are unknown (a format-1 file whose stiffness varied) or do not reproduce the
-    run's stored forces (to 1e-7 of the largest: both are the same formula)."""
-    j = run.element_index(mesh)
-    p = run.parameters
-    k = float(p.contact_stiffness[j])
-    if not np.isfinite(k):
-        raise RattleError(f"contact element '{mesh}': its stiffness varied along the run and "
-                          f"the file does not store the variation ({p.derived}); re-run the "
-                          f"model for its rattle metrics")
-    dof = int(p.contact_kvar_joint[j])
-    stiffness = np.full(len(run.t), k)
-    if dof >= 0:
-        stiffness = k * periodic_spline_eval(p.contact_kvar_knots[j],
-                                             p.contact_kvar_coefficients[j],
-                                             run.positions[:, dof])
-    law = ContactLaw(stiffness, float(p.contact_damping[j]), float(p.contact_half_backlash[j]),
-                     int(p.contact_law[j]), dof >= 0)
-    s, F = run.states[:, j], run.forces[:, j]
-    model = contact_force(s, run.deflections[:, j], run.deflection_rates[:, j],
-                          law.stiffness, law.damping, law.half_backlash, law.law)
-    scale = float(np.max(np.abs(F), initial=0.0))
-    misfit = float(np.max(np.abs(F - model), initial=0.0))
-    if misfit > _LAW_TOLERANCE * max(scale, 1e-300):
-        raise RattleError(f"contact element '{mesh}': the stored forces do not follow its "
-                          f"law F = k (d - s b) + c d' with the run's parameters (largest "
-                          f"misfit {misfit:.3g} N of {scale:.3g} N); no dense force output")
-    return law
-
-
-@dataclass(frozen=True, eq=False)
-class MeshDense:
-    """Piecewise-polynomial dense output of one contact element: one row per sample
-    interval of positive length, polynomials in s = (t - start) / length, power
-    coefficients lowest first. The force anywhere is the element's law (contact_force) of
-    the deflection and rate polynomials and of k(s) = k0 + (k1 - k0) s; ``force`` holds
-    the raw (unlimited) law as a polynomial, for its roots and signs."""
-    mesh: str
-    start: np.ndarray         # s
-    length: np.ndarray        # s
-    state: np.ndarray         # +1 / 0 / -1
-    deflection: np.ndarray    # (n, 6) m
-    rate: np.ndarray          # (n, 6) m/s
-    k0: np.ndarray            # (n,) N/m at the start of each row
-    k1: np.ndarray            # (n,) N/m at its end
-    force: np.ndarray         # (n, 6), or (n, 7) with a varying stiffness: N, 0 apart
-    law: ContactLaw
-
-    @property
-    def end(self) -> np.ndarray:
-        return self.start + self.length
-
-    def force_of_rows(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """F (N) of rows ``rows`` at s (rows,) or (rows, m) in [0, 1]: the contact law."""
-        s = np.asarray(s, float)
-        col = (slice(None),) + (None,) * (s.ndim - 1)
-        k = self.k0[rows][col] + (self.k1[rows] - self.k0[rows])[col] * s
-        return contact_force(self.state[rows][col], _polyval(self.deflection[rows], s),
-                             _polyval(self.rate[rows], s), k, self.law.damping,
-                             self.law.half_backlash, self.law.law)
-
-    def force_at(self, t: np.ndarray) -> np.ndarray:
-        """F at times t (s) from the dense output (right-continuous at contact changes)."""
-        t = np.asarray(t, float)
-        row = np.clip(np.searchsorted(self.start, t, side="right") - 1, 0, len(self.start) - 1)
-        return self.force_of_rows(row, (t - self.start[row]) / self.length[row])
-
-
-def mesh_dense(run: Run, mesh: str) -> MeshDense:
-    """The dense output of ``mesh``: on each sample interval the quintic Hermite d(t) through
-    d, d', d'' at both ends, and F = k (d - s b) + c d'(t) from it (a quintic in t; with a
-    varying stiffness, k linear in t between the samples' values: a sextic)."""
-    j = run.element_index(mesh)
-    law = contact_law(run, mesh)
-    t = np.asarray(run.t, float)
-    h = np.diff(t)
-    if np.any(h < 0):
-        raise RattleError("run samples are not in time order")
-    i = np.flatnonzero(h > 0)
-    s = run.states[:, j]
-    bad = i[s[i] != s[i + 1]]
-    if bad.size:
-        raise RattleError(f"mesh '{mesh}': contact state changes between samples at "
-                          f"t = {t[bad[0]]:.9g} and {t[bad[0] + 1]:.9g} s without an event "
-                          f"sample pair")
-    d, r, a = (run.deflections[:, j], run.deflection_rates[:, j],
-               run.deflection_accelerations[:, j])
-    hi, st = h[i], s[i].astype(float)
-    b = law.half_backlash
-    D = _quintic(d[i], r[i], a[i], d[i + 1], r[i + 1], a[i + 1], hi)
-    E = _quintic(d[i] - st * b, r[i], a[i], d[i + 1] - st * b, r[i + 1], a[i + 1], hi)
-    rate = np.zeros_like(E)
-    rate[:, :5] = _derivative(D) / hi[:, None]
-    contact = (st != 0)[:, None]
-    k0, k1 = law.stiffness[i], law.stiffness[i + 1]
-    if not law.varying:
-        F = k0[:, None] * E + law.damping * rate
-    else:   # k(s) = k0 + (k1 - k0) s times E(s): one degree more
-        F = np.zeros((len(i), 7))
-        F[:, :6] = k0[:, None] * E + law.damping * rate
-        F[:, 1:] += (k1 - k0)[:, None] * E
-    F = np.where(contact, F, 0.0)
-    return MeshDense(mesh, t[i], hi, s[i].copy(), D, rate, k0, k1, F, law)
-
-
-def _real_roots(c: np.ndarray, lo: float, hi: float) -> list[float]:
-    """Real roots of one polynomial (power coefficients, lowest first) in (lo, hi), sorted."""
-    coef = np.trim_zeros(c[::-1], "f")
-    if coef.size <= 1:
-        return []
-    roots = np.roots(coef)
-    real = roots[np.abs(roots.imag) <= 1e-9 * np.maximum(1.0, np.abs(roots))].real
-    return sorted(float(x) for x in real if lo < x < hi)
-
-
-def _integrals(dense: MeshDense, rows: np.ndarray, ua: np.ndarray, ub: np.ndarray,
-               what: str) -> np.ndarray:
-    """Integral over t of g(F) on the rows' sub-intervals [ua, ub] (in s units): g = |F|
-    ('abs'), F ('signed') or F^2 ('square'); the limited law's F is 0 where it would pull.
-    Rows where F may change sign (Bernstein coefficients of both signs) are split at the
-    real roots of F, so that 7-point Gauss-Legendre is exact on every piece."""
-    c = dense.force[rows]
-    bern = c @ _to_bernstein(c.shape[1] - 1).T
-    one_sign = np.all(bern >= 0, axis=1) | np.all(bern <= 0, axis=1)
-
-    def g(f):
-        return f * f if what == "square" else (np.abs(f) if what == "abs" else f)
-
-    out = np.zeros(rows.size)
-    if np.any(one_sign):
-        a, b = ua[one_sign], ub[one_sign]
-        x = a[:, None] + (b - a)[:, None] * _GL_X[None, :]
-        f = dense.force_of_rows(rows[one_sign], x)
-        out[one_sign] = (b - a) * (g(f) @ _GL_W)
-    for n in np.flatnonzero(~one_sign):
-        cuts = np.array([ua[n], *_real_roots(c[n], ua[n], ub[n]), ub[n]])
-        a, b = cuts[:-1], cuts[1:]
-        x = a[:, None] + (b - a)[:, None] * _GL_X[None, :]
-        f = dense.force_of_rows(np.full(len(a), rows[n]), x)
-        out[n] = float(np.sum((b - a) * (g(f) @ _GL_W)))
-    return out * dense.length[rows]
-
-
-def _peaks(dense: MeshDense, rows: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
-    """Largest |F| of each row's polynomial on [ua, ub]: at the ends and at the real roots of
-    dF/ds inside (eigenvalues of the companion matrices, all rows at once)."""
-    c = dense.force[rows]
-    cand = [ua, ub]
-    if rows.size:
-        dc = _derivative(c)                      # degree m = n - 1, lowest first
-        m = dc.shape[1] - 1
-        scale = np.maximum(np.max(np.abs(dc), axis=1), 1e-300)
-        lead = dc[:, -1]
-        tiny = np.abs(lead) < 1e-13 * scale
-        lead = np.where(tiny, 1e-13 * scale, lead)
-        comp = np.zeros((rows.size, m, m))
-        comp[:, 1:, :-1] = np.eye(m - 1)
-        comp[:, :, -1] = -dc[:, :m] / lead[:, None]
-        roots = np.linalg.eigvals(comp)
-        real = np.abs(roots.imag) <= 1e-7 * np.maximum(1.0, np.abs(roots))
-        x = np.where(real, roots.real, np.nan)
-        inside = (x > ua[:, None]) & (x < ub[:, None])
-        cand.extend(np.where(inside, x, ua[:, None]).T)
-    x = np.stack(cand, axis=1)
-    f = dense.force_of_rows(rows, x)
-    return np.max(np.abs(f), axis=1) if rows.size else np.zeros(0)
-
-
 # --- impacts ---------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class Impacts:
@@ -390,54 +156,99 @@ def _settings(arct, v_min, f_min, window) -> RattleSettings:
                           F_MIN_DEFAULT if f_min is None else f_min, window)
 
 
-def _impacts(run: Run, mesh: str, settings: RattleSettings,
-             dense: MeshDense | None = None) -> Impacts:
+def _impact_windows(run: Run, names, settings: RattleSettings):
+    """Per mesh: its events, the indices of its impacts in the window, their times, the
+    contact durations and whether each contact ended before the run did."""
     t0, t1 = _run_window(run, settings.window)
-    ev = run.contact_events(mesh)
     t_end = float(run.t[-1])
-    hit = np.flatnonzero(ev.is_impact)
-    hit = hit[(ev.t[hit] >= t0) & (ev.t[hit] < t1)]
-    n = hit.size
-    t_i = ev.t[hit].astype(float)
-    closed = hit + 1 < len(ev)
-    t_next = np.where(closed, ev.t[np.minimum(hit + 1, max(len(ev) - 1, 0))], t_end)
-    duration = t_next - t_i
-    length = np.minimum(settings.arct, duration)
-    complete = closed | (settings.arct <= duration)
-    impulse, peak = np.zeros(n), np.zeros(n)
-    if n:
-        dense = mesh_dense(run, mesh) if dense is None else dense
-        t_w = t_i + length
-        first = np.searchsorted(dense.start, t_i, side="left")
-        last = np.searchsorted(dense.start, t_w, side="left")
-        counts = np.maximum(last - first, 0)
-        owner = np.repeat(np.arange(n), counts)
-        rows = (np.concatenate([np.arange(a, b) for a, b in zip(first, last)])
-                if owner.size else np.zeros(0, int))
-        if rows.size:
-            flank = ev.after[hit].astype(int)
-            wrong = dense.state[rows] != flank[owner]
-            if np.any(wrong):
-                k = rows[np.flatnonzero(wrong)[0]]
-                raise RattleError(f"mesh '{mesh}': samples at t = {dense.start[k]:.9g} s are "
-                                  f"not in the contact state of the impact before them")
-            ua = np.zeros(rows.size)
-            ub = np.minimum(1.0, (t_w[owner] - dense.start[rows]) / dense.length[rows])
-            keep = ub > 0
-            rows, owner, ua, ub = rows[keep], owner[keep], ua[keep], ub[keep]
-            impulse = np.bincount(owner, _integrals(dense, rows, ua, ub, "abs"), minlength=n)
-            np.maximum.at(peak, owner, _peaks(dense, rows, ua, ub))
-    velocity = np.abs(ev.velocity[hit]).astype(float)
-    counted = (velocity >= settings.v_min) & (peak >= settings.f_min)
-    return Impacts(mesh, t_i, ev.after[hit].astype(np.int8), velocity, impulse, peak,
-                   duration, complete, counted, settings)
+    out = []
+    for name in names:
+        ev = run.contact_events(name)
+        hit = np.flatnonzero(ev.is_impact)
+        hit = hit[(ev.t[hit] >= t0) & (ev.t[hit] < t1)]
+        t_i = ev.t[hit].astype(float)
+        closed = hit + 1 < len(ev)
+        t_next = np.where(closed, ev.t[np.minimum(hit + 1, max(len(ev) - 1, 0))], t_end)
+        out.append((ev, hit, t_i, t_next - t_i, closed))
+    return out
+
+
+def _impulses_and_peaks(run: Run, names, found, arct: float):
+    """Impulse and peak |F| of every impact of ``found`` (_impact_windows), the impacts of
+    all meshes in one batch of dense rows: those on the intervals from each impact to
+    min(ARCT, its contact) after it. Problems are reported for the first mesh that has one,
+    in the order a mesh-by-mesh computation meets them."""
+    counts = np.array([len(f[1]) for f in found], dtype=int)
+    total = int(counts.sum())
+    impulse, peak = np.zeros(total), np.zeros(total)
+    cols = np.flatnonzero(counts)
+    if not total:
+        return impulse, peak
+    elements = np.array([run.element_index(names[c]) for c in cols])
+    laws, problems = contact_laws(run, elements)
+    try:
+        starts = sample_intervals(run)
+    except RattleError as exc:
+        raise RattleError(problems[0] or str(exc)) from None
+    jumps = state_jumps(run, elements, starts)
+    column = np.repeat(np.arange(len(cols)), counts[cols])
+    t_i = np.concatenate([found[c][2] for c in cols])
+    t_w = t_i + np.minimum(arct, np.concatenate([found[c][3] for c in cols]))
+    flank = np.concatenate([found[c][0].after[found[c][1]] for c in cols]).astype(int)
+    start = np.asarray(run.t, float)[starts]
+    first = np.searchsorted(start, t_i, side="left")
+    n_rows = np.maximum(np.searchsorted(start, t_w, side="left") - first, 0)
+    owner = np.repeat(np.arange(total), n_rows)
+    rows = np.arange(owner.size) - np.repeat(np.cumsum(n_rows) - n_rows - first, n_rows)
+    sample, col = starts[rows], column[owner]
+    wrong = run.states[sample, elements[col]] != flank[owner]
+    for c, mesh_col in enumerate(cols):
+        bad = np.flatnonzero(wrong & (col == c))
+        problem = problems[c] or jumps[c] or (bad.size and (
+            f"mesh '{names[mesh_col]}': samples at t = {start[rows[bad[0]]]:.9g} s are not "
+            f"in the contact state of the impact before them"))
+        if problem:
+            raise RattleError(problem)
+    ub = np.minimum(1.0, (t_w[owner] - start[rows]) / (run.t[sample + 1] - start[rows]))
+    keep = ub > 0
+    owner, ub = owner[keep], ub[keep]
+    dense = DenseRows(**dense_rows(run, elements, laws, col[keep], sample[keep]))
+    every, ua = np.arange(owner.size), np.zeros(owner.size)
+    impulse = np.bincount(owner, integrals(dense, every, ua, ub, "abs"), minlength=total)
+    np.maximum.at(peak, owner, peaks(dense, every, ua, ub))
+    return impulse, peak
+
+
+def _impacts_of(run: Run, names, settings: RattleSettings) -> list[Impacts]:
+    found = _impact_windows(run, names, settings)
+    impulse, peak = _impulses_and_peaks(run, names, found, settings.arct)
+    out, at = [], 0
+    for name, (ev, hit, t_i, duration, closed) in zip(names, found):
+        n = hit.size
+        velocity = np.abs(ev.velocity[hit]).astype(float)
+        p = peak[at:at + n]
+        counted = (velocity >= settings.v_min) & (p >= settings.f_min)
+        out.append(Impacts(name, t_i, ev.after[hit].astype(np.int8), velocity,
+                           impulse[at:at + n], p, duration,
+                           closed | (settings.arct <= duration), counted, settings))
+        at += n
+    return out
+
+
+def every_impact(run: Run, *, arct: float | None = None, v_min: float | None = None,
+                 f_min: float | None = None, window: tuple[float, float] | None = None
+                 ) -> dict[str, Impacts]:
+    """``impacts`` of every contact element of the run (by name, in the run's order),
+    computed in one batch."""
+    names = list(run.mesh_names)
+    return dict(zip(names, _impacts_of(run, names, _settings(arct, v_min, f_min, window))))
 
 
 def impacts(run: Run, mesh: str, *, arct: float | None = None, v_min: float | None = None,
             f_min: float | None = None, window: tuple[float, float] | None = None) -> Impacts:
     """Every impact of ``mesh`` starting in ``window`` (default: the whole run), with its
     flank, entry velocity, impulse, peak force and whether it counts."""
-    return _impacts(run, mesh, _settings(arct, v_min, f_min, window))
+    return _impacts_of(run, [mesh], _settings(arct, v_min, f_min, window))[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -475,8 +286,7 @@ def impact_impulse(run: Run, *, arct: float | None = None, v_min: float | None =
     settings = _settings(arct, v_min, f_min, window)
     kinds = run.parameters.contact_kind
     values, counts = {}, {}
-    for name in run.mesh_names:
-        imp = _impacts(run, name, settings)
+    for name, imp in zip(run.mesh_names, _impacts_of(run, run.mesh_names, settings)):
         values[name] = imp.counted_impulse
         counts[name] = int(np.sum(imp.counted))
     teeth = [n for n, kind in zip(run.mesh_names, kinds) if kind == "tooth"]
@@ -523,12 +333,12 @@ def _mesh_statistics(run: Run, mesh: str, t0: float, t1: float) -> MeshStatistic
     sep = (ev.before != 0) & (ev.after == 0) & inside
     dt = (ub - ua) * dense.length[rows]
     contact = float(np.sum(dt[dense.state[rows] != 0]))
-    F2 = float(np.sum(_integrals(dense, rows, ua, ub, "square")))
-    F1 = float(np.sum(_integrals(dense, rows, ua, ub, "signed")))
-    peak = float(np.max(_peaks(dense, rows, ua, ub), initial=0.0))
-    x = ua[:, None] + (ub - ua)[:, None] * _GL_X[None, :]
-    dvals = _polyval(dense.deflection[rows], x)
-    w = dt[:, None] * _GL_W[None, :]
+    F2 = float(np.sum(integrals(dense, rows, ua, ub, "square")))
+    F1 = float(np.sum(integrals(dense, rows, ua, ub, "signed")))
+    peak = float(np.max(peaks(dense, rows, ua, ub), initial=0.0))
+    x = ua[:, None] + (ub - ua)[:, None] * GL_NODES[None, :]
+    dvals = polyval(dense.deflection[rows], x)
+    w = dt[:, None] * GL_WEIGHTS[None, :]
     mean_d = float(np.sum(w * dvals) / T)
     dte2 = float(np.sum(w * (dvals - mean_d) ** 2) / T)
     return MeshStatistics(mesh, (t0, t1), int(sep.sum()), int(hit.sum()),
@@ -560,8 +370,7 @@ def rattle_report(run: Run, *, arct: float | None = None, v_min: float | None = 
     lines.append(head)
     total, counted_total = 0.0, 0
     listed = []
-    for name in run.mesh_names:
-        imp = _impacts(run, name, settings)
+    for name, imp in zip(run.mesh_names, _impacts_of(run, run.mesh_names, settings)):
         st = _mesh_statistics(run, name, t0, t1)
         total += imp.counted_impulse
         counted_total += int(imp.counted.sum())
