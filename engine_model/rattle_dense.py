@@ -224,7 +224,9 @@ def dense_rows(run: Run, elements: np.ndarray, laws: list[ContactLaw], column: n
     """The fields of DenseRows for rows on intervals [t_i, t_i+1], i = ``sample``, of the
     elements ``elements[column]`` with laws ``laws[column]``: on each the quintic Hermite
     d(t) through d, d', d'' at both ends, and F = k (d - s b) + c d'(t) from it (a quintic
-    in t; with a varying stiffness, k linear in t between the samples' values: a sextic)."""
+    in t; with a varying stiffness, k linear in t between the samples' values: a sextic).
+    F has degree 6 in every row when any element of the run varies, so that a row's numbers
+    do not depend on the elements batched with it."""
     j, nxt = elements[column], sample + 1
     t = np.asarray(run.t, float)
     h = t[nxt] - t[sample]
@@ -236,12 +238,13 @@ def dense_rows(run: Run, elements: np.ndarray, laws: list[ContactLaw], column: n
     stiffness = np.stack([law.stiffness for law in laws], axis=1)
     k0, k1 = stiffness[sample, column], stiffness[nxt, column]
     d, r, a = run.deflections, run.deflection_rates, run.deflection_accelerations
-    d0, r0, a0, d1, r1, a1 = d[sample, j], r[sample, j], a[sample, j], d[nxt, j], r[nxt, j], a[nxt, j]
+    d0, r0, a0 = d[sample, j], r[sample, j], a[sample, j]
+    d1, r1, a1 = d[nxt, j], r[nxt, j], a[nxt, j]
     D = quintic(d0, r0, a0, d1, r1, a1, h)
     E = quintic(d0 - stf * b, r0, a0, d1 - stf * b, r1, a1, h)
     rate = np.zeros_like(E)
     rate[:, :5] = derivative(D) / h[:, None]
-    if not any(law.varying for law in laws):
+    if not np.any(np.asarray(run.parameters.contact_kvar_joint) >= 0):
         F = k0[:, None] * E + damping[:, None] * rate
     else:   # k(s) = k0 + (k1 - k0) s times E(s): one degree more
         F = np.zeros((len(sample), 7))
