@@ -111,10 +111,12 @@ def contact_laws(run: Run, elements: np.ndarray) -> tuple[list[ContactLaw], list
     over every sample of every element at once."""
     p, names = run.parameters, run.mesh_names
     k = np.asarray(p.contact_stiffness, float)[elements]
-    stiffness = np.empty((len(run.t), len(elements)))
-    stiffness[:] = k
     dofs = np.asarray(p.contact_kvar_joint)[elements]
-    for col in np.flatnonzero((dofs >= 0) & np.isfinite(k)):
+    varying = np.flatnonzero((dofs >= 0) & np.isfinite(k))
+    stiffness = np.broadcast_to(k, (len(run.t), len(elements)))   # read-only: shared
+    if varying.size:
+        stiffness = stiffness.copy()
+    for col in varying:
         j = elements[col]
         stiffness[:, col] = k[col] * periodic_spline_eval(
             p.contact_kvar_knots[j], p.contact_kvar_coefficients[j], run.positions[:, dofs[col]])
@@ -235,8 +237,11 @@ def dense_rows(run: Run, elements: np.ndarray, laws: list[ContactLaw], column: n
     damping = np.array([law.damping for law in laws])[column]
     b = np.array([law.half_backlash for law in laws])[column]
     code = np.array([law.law for law in laws], dtype=int)[column]
-    stiffness = np.stack([law.stiffness for law in laws], axis=1)
-    k0, k1 = stiffness[sample, column], stiffness[nxt, column]
+    k0 = np.array([law.stiffness[0] for law in laws])[column]
+    k1 = k0.copy()
+    for c in (c for c, law in enumerate(laws) if law.varying):
+        at = column == c
+        k0[at], k1[at] = laws[c].stiffness[sample[at]], laws[c].stiffness[nxt[at]]
     d, r, a = run.deflections, run.deflection_rates, run.deflection_accelerations
     d0, r0, a0 = d[sample, j], r[sample, j], a[sample, j]
     d1, r1, a1 = d[nxt, j], r[nxt, j], a[nxt, j]
