@@ -360,6 +360,55 @@ def test_forces_that_break_the_law_are_refused():
         impact_impulse(run)
 
 
+def with_states(run: Run, states: np.ndarray) -> Run:
+    """``run`` with other contact states and the forces its law gives for them."""
+    e = run.deflections - states * B
+    F = np.where(states != 0, K * e + C * run.deflection_rates, 0.0)
+    return Run(**{**run.__dict__, "states": states, "forces": F})
+
+
+def without_event(run: Run, k: int) -> Run:
+    keep = np.arange(len(run.event_t)) != k
+    return Run(**{**run.__dict__, **{name: getattr(run, name)[keep] for name in (
+        "event_t", "event_mesh", "event_before", "event_after", "event_velocity")}})
+
+
+def test_samples_that_give_no_dense_output_are_refused_naming_the_first_mesh():
+    """All meshes are computed in one batch, but the error is the one a mesh-by-mesh
+    computation meets first: the first mesh (in the run's order) with a problem, and for
+    it the law, then the time order, the state between samples, the state of the impact."""
+    run = make_run([two_impacts(), two_impacts()], names=("a", "b"))
+    flight = int(np.flatnonzero((run.t > 2e-3) & (run.t < 3e-3))[1])   # a sample in flight
+    jump = run.states.copy()
+    jump[flight, 1] = 1
+    jumped = with_states(run, jump)
+    message = (f"mesh 'b': contact state changes between samples at t = "
+               f"{run.t[flight - 1]:.9g} and {run.t[flight]:.9g} s without an event sample "
+               f"pair")
+    for call in (lambda r: impact_impulse(r), lambda r: impacts(r, "b"),
+                 lambda r: mesh_statistics(r)):
+        with pytest.raises(RattleError) as err:
+            call(jumped)
+        assert str(err.value) == message
+    # mesh b's first contact without its end: its ARCT window runs into the flight after it
+    separation = int(np.flatnonzero((run.event_mesh == 1) & (run.event_after == 0))[0])
+    lost = without_event(run, separation)
+    start = run.event_t[separation]     # the first flight row starts at the lost event
+    with pytest.raises(RattleError) as err:
+        impact_impulse(lost, arct=1e-3)
+    assert str(err.value) == (f"mesh 'b': samples at t = {start:.9g} s are not in the "
+                              f"contact state of the impact before them")
+    # mesh a's forces off its law come first, whatever b has
+    F = lost.forces.copy()
+    F[:, 0] *= 1.001
+    with pytest.raises(RattleError, match="^contact element 'a': the stored forces do not"):
+        impact_impulse(Run(**{**lost.__dict__, "forces": F}), arct=1e-3)
+    swapped = run.t.copy()
+    swapped[[flight, flight + 1]] = swapped[[flight + 1, flight]]
+    backwards = Run(**{**run.__dict__, "t": swapped})
+    with pytest.raises(RattleError, match="^run samples are not in time order$"):
+        impact_impulse(backwards)
+
 # --- a real impact: dense output against a converged fine-step trapezoid -------------------
 def trapezoid_impulses(run: Run, mesh: str, arct: float) -> np.ndarray:
     """|F| by the trapezoid rule on the run's own samples over each impact's ARCT window
