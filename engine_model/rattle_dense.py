@@ -293,9 +293,12 @@ def mesh_dense(run: Run, mesh: str) -> MeshDense:
 def real_roots(c: np.ndarray, lo: np.ndarray, hi: np.ndarray, imag: float) -> np.ndarray:
     """Real roots in (lo, hi) of polynomials c (n, m + 1), lowest power first, as (n, m),
     sorted, NaN where none: the eigenvalues of their companion matrices, all at once, real
-    where |imaginary part| <= ``imag`` max(1, |x|). A
-    leading coefficient below 1e-13 of the largest is raised to that: the root it adds lies
-    beyond 1e4 (|F| <= 1e-13 max |c| x^m on [0, 1] is far below the other terms)."""
+    where |imaginary part| <= ``imag`` max(1, |x|). A leading coefficient below 1e-13 of the
+    largest is raised to that (np.roots would drop it): on [0, 1] this moves the polynomial
+    by at most 1e-13 of its largest coefficient, so a root it adds there sits next to a
+    true root. An extra cut or peak candidate changes nothing (both are exact wherever
+    they fall); a root lost as a near-double pair turns complex leaves |F| < 1e-13 of its
+    scale on the piece."""
     n, m = c.shape[0], c.shape[1] - 1
     if n == 0 or m < 1:
         return np.full((n, max(m, 0)), np.nan)
