@@ -368,8 +368,11 @@ def peaks(dense: DenseRows, rows: np.ndarray, ua: np.ndarray, ub: np.ndarray) ->
     if not rows.size:
         return np.zeros(0)
     dc = derivative(dense.force[rows])
+    out = np.max(np.abs(dense.force_of_rows(rows, np.column_stack([ua, ub]))), axis=1)
     turn = np.flatnonzero(~_one_sign(dc))
-    x = np.full(dc.shape, np.nan)
-    x[turn, :-1] = real_roots(dc[turn], ua[turn], ub[turn], 1e-7)
-    x = np.column_stack([ua, ub, np.where(np.isnan(x), ua[:, None], x)])
-    return np.max(np.abs(dense.force_of_rows(rows, x)), axis=1)
+    if turn.size:
+        x = real_roots(dc[turn], ua[turn], ub[turn], 1e-7)
+        x = np.where(np.isnan(x), ua[turn, None], x)
+        inner = np.max(np.abs(dense.force_of_rows(rows[turn], x)), axis=1)
+        out[turn] = np.maximum(out[turn], inner)
+    return out
