@@ -35,8 +35,8 @@ from scipy import integrate as _ivp
 from scipy.optimize import approx_fprime, brentq
 
 from .physics.contact import contact_state, guards
-from .physics.tables import hermite_extremes
-from .rhs import NonFiniteDerivative, RightHandSide, kinematics
+from .physics.tables import graze_margin, hermite_extremes, hermite_gap
+from .rhs import NonFiniteDerivative, RightHandSide, element_accelerations, kinematics
 from .system import System
 
 METHODS = {"DOP853": _ivp.DOP853, "RK45": _ivp.RK45, "RK23": _ivp.RK23,
@@ -223,7 +223,9 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
     events: list[tuple[float, int, int, int, float]] = []
     rec = _Recorder(settings.output_rate, sink, chunk_rows, events, sys.nmesh)
     try:
-        rec.add(t_start, x, rhs(t_start, x), state)
+        f_start = rhs(t_start, x)
+        rec.add(t_start, x, f_start, state)
+        acc = element_accelerations(sys, t_start, k, f_start)
     except NonFiniteDerivative as exc:
         from .errors import EngineModelError
         raise EngineModelError(f"the initial state gives a non-finite acceleration "
@@ -262,7 +264,7 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
                 aborted_at = float(solver.t)
                 break
             solver.max_step = step_cap(k)
-            t_old, k_old = solver.t, k
+            t_old, k_old, acc_old = solver.t, k, acc
             step_message = solver.step()
             nsteps += 1
             if solver.status == "failed":
@@ -280,9 +282,15 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
                            f"'{sys.joint_names[bad]}')")
                 break
             k = kinematics(sys, t_new, x_new)
+            f_new = solver.f if hasattr(solver, "f") else None
+            acc = (element_accelerations(sys, t_new, k, f_new) if f_new is not None
+                   else (np.full(sys.nmesh, np.nan),) * 2)
             g1, g2 = guards(rhs.state, k.d, k.d_back, half, h_hyst, switching, two,
                             drive_flank)
             h = t_new - t_old
+            gap = np.maximum(hermite_gap(k_old.d, k.d, k_old.rate, k.rate, acc_old[0], acc[0], h),
+                             hermite_gap(k_old.d_back, k.d_back, k_old.rate_back, k.rate_back,
+                                         acc_old[1], acc[1], h))
             hi, lo, s_hi, s_lo = hermite_extremes(k_old.d, k.d, k_old.rate, k.rate, h)
             hib, lob, s_hib, s_lob = hermite_extremes(k_old.d_back, k.d_back, k_old.rate_back,
                                                       k.rate_back, h)
@@ -290,14 +298,14 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
                                     drive_flank))
             e2 = np.maximum(*guards(rhs.state, lo, lob, half, h_hyst, switching, two,
                                     drive_flank))
-            suspect = (np.maximum(g1, g2) >= 0) | (np.maximum(e1, e2) > -margin)
+            suspect = (np.maximum(g1, g2) >= 0) | (np.maximum(e1, e2) > -graze_margin(margin, gap))
             found = None
             if np.any(suspect):
                 extra = np.concatenate([s_hi[suspect], s_lo[suspect], s_hib[suspect],
                                         s_lob[suspect]])
                 found = _locate(sys, rhs, solver, t_old, t_new, suspect, h_hyst, extra)
             if found is None:
-                rec.offer(t_new, x_new, solver.f if hasattr(solver, "f") else rhs(t_new, x_new),
+                rec.offer(t_new, x_new, f_new if f_new is not None else rhs(t_new, x_new),
                           rhs.state)
                 continue
             t_e, x_e = found
@@ -321,7 +329,9 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
                                f"{settings.chatter_limit} contact changes within "
                                f"{settings.chatter_window:g} s")
             rhs.state = new
-            rec.add(t_e, x_e, rhs(t_e, x_e), new)
+            f_e = rhs(t_e, x_e)
+            rec.add(t_e, x_e, f_e, new)
+            acc = element_accelerations(sys, t_e, k, f_e)
             if status:
                 break
             segments += 1

@@ -24,7 +24,7 @@ from .kinematics import Kinematics
 from .system import System
 
 __all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "block_terms", "drive_motion",
-           "element_forces", "journal_film_forces", "kinematics", "load_torques",
+           "element_accelerations", "element_forces", "journal_film_forces", "kinematics", "load_torques",
            "stiffness_factors"]
 
 
@@ -118,6 +118,24 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
         rate[..., sys.journal_element] += e_rate
         rate_back[..., sys.journal_element] += e_rate
     return Kinematic(q, v, d, d_back, rate, rate_back, slope, ux, uy)
+
+
+def element_accelerations(sys: System, t: float, k: Kinematic, f: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """d'' (m/s^2) of every contact element on its drive and back flanks at (t, x) from f(t, x)
+    and the kinematics k there: G a with a the joints' accelerations (the drives' from their
+    tables). NaN for elements whose deflection has a cam or journal term (not linear in q)."""
+    nv = sys.nv
+    _, _, ratio_rate = ramp_clock(sys.ramp, np.asarray(float(t)))
+    a = f[nv:2 * nv] + sys.omega_nominal * ratio_rate
+    if len(sys.drive_dof):
+        a[sys.drive_dof] = drive_motion(sys, k.q, float(t))[1]
+    acc, acc_back = sys.mesh_jacobian @ a, sys.mesh_jacobian_back @ a
+    nonlinear = sys.mesh_cam_dof >= 0
+    if sys.has_journals:
+        nonlinear = nonlinear.copy()
+        nonlinear[sys.journal_element] = True
+    return np.where(nonlinear, np.nan, acc), np.where(nonlinear, np.nan, acc_back)
 
 
 _journal_deflection = np.vectorize(journal_deflection, otypes=[float] * 4)

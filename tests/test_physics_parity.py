@@ -169,6 +169,23 @@ def test_hermite_extremes(rng):
     assert np.any((ref[:, 2] > 0) & (ref[:, 2] < 1))   # interior extrema exercised
 
 
+def test_hermite_gap_and_graze_margin(rng):
+    d0, d1 = rng.normal(0, 1e-4, N), rng.normal(0, 1e-4, N)
+    r0, r1 = rng.normal(0, 0.5, N), rng.normal(0, 0.5, N)
+    a0, a1 = rng.normal(0, 5e3, N), rng.normal(0, 5e3, N)
+    h = rng.uniform(1e-7, 1e-4, N)
+    ref = tables.hermite_gap(d0, d1, r0, r1, a0, a1, h)
+    got = np.array([tables.hermite_gap_jit(*a) for a in zip(d0, d1, r0, r1, a0, a1, h)])
+    np.testing.assert_array_equal(got, ref)
+    margin = rng.uniform(1e-9, 1e-5, N)
+    gap = np.where(rng.uniform(size=N) < 0.2, np.nan, ref)     # NaN: no gap known
+    ref_m = tables.graze_margin(margin, gap)
+    got_m = np.array([tables.graze_margin_jit(m, g) for m, g in zip(margin, gap)])
+    np.testing.assert_array_equal(got_m, ref_m)
+    assert np.all(ref_m <= margin) and np.any(ref_m < margin)
+    np.testing.assert_array_equal(ref_m[np.isnan(gap)], margin[np.isnan(gap)])
+
+
 def test_harmonic_value(rng):
     """cos is the one function that is not correctly rounded: within 4 ulp in numpy's SIMD
     form, 1 ulp in the C library's, so each term a cos(.) may differ by 5 eps |a| (|cos| <= 1)

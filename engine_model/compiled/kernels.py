@@ -45,7 +45,9 @@ from ..physics.journal import film_force_jit, journal_deflection_jit
 from ..physics.loads import (drive_motion_jit, harmonic_value_jit, ramp_clock_jit,
                              speed_blend_jit, speed_weight_jit)
 from ..physics.planar_block import block_solve_jit, planar_block_jit
+from ..physics.tables import graze_margin_jit as graze_margin
 from ..physics.tables import hermite_extremes_jit as hermite_extremes
+from ..physics.tables import hermite_gap_jit as hermite_gap
 from ..physics.tables import periodic_spline_jit
 
 PHYSICS_SOURCES = Path(__file__).resolve().parents[1] / "physics"
@@ -77,11 +79,14 @@ ABORTED = 7
 # the loop's work, by kind (the ``tally`` it returns): rejected step attempts, steps held
 # to the free-flight step cap (below max_step), steps whose dense output was built, suspect elements sampled, guard evaluations in the event search
 # (samples and Brent), and the right-hand-side evaluations of the steps, of the dense
-# outputs, at the contact changes (two each: before and after) and at the start
+# outputs, at the contact changes (two each: before and after) and at the start; and the
+# contact changes by what made their step suspect: a guard crossed at the step's end, the
+# cubic's extreme across a guard, or only the margin (a graze)
 (T_REJECTED, T_CAPPED, T_DENSE, T_SUSPECT, T_GUARD, T_FEV_STEP, T_FEV_DENSE, T_FEV_EVENT,
- T_FEV_START) = range(9)
-TALLY_NAMES = ("rejected_steps", "capped_steps", "dense_outputs", "suspect_elements", "guard_evaluations",
-               "fev_steps", "fev_dense", "fev_events", "fev_start")
+ T_FEV_START, T_EVENTS_END, T_EVENTS_CUBIC, T_EVENTS_MARGIN) = range(12)
+TALLY_NAMES = ("rejected_steps", "capped_steps", "dense_outputs", "suspect_elements",
+               "guard_evaluations", "fev_steps", "fev_dense", "fev_events", "fev_start",
+               "events_end", "events_cubic", "events_margin")
 
 # --- the packed model: two flat buffers (see pack.py) ----------------------------------
 # I[0:9]: counts; I[9 + k]: where field k starts (in F for the float fields, in I for the
@@ -283,6 +288,24 @@ def kinematics(F, I, t, x, w, out):
             d, r, _ = element_motion(F, I, j, flank == 1, tau, x, w)
             out[flank, j] = d
             out[2 + flank, j] = r
+
+
+@njit(cache=True, error_model="numpy")
+def element_accelerations(F, I, w, out):
+    """out[0] d'', out[1] d''_back of every element from the joint accelerations W_A of the
+    last rhs (rhs.py `element_accelerations`); NaN where a cam or journal term makes d
+    nonlinear in q."""
+    for j in range(I[NMESH]):
+        if I[I[CAM_DOF] + j] >= 0 or I[I[JOURNAL_OF] + j] >= 0:
+            out[0, j] = np.nan
+            out[1, j] = np.nan
+            continue
+        for flank in range(2):
+            ptr, idx, val, _, _ = flank_row(F, I, j, flank == 1)
+            acc = 0.0
+            for k in range(I[ptr + j], I[ptr + j + 1]):
+                acc += w[W_A, I[idx + k]] * F[val + k]
+            out[flank, j] = acc
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1013,6 +1036,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
               np.zeros(4 * nm))
     w = borrowed(owners[0])
     kin = borrowed(owners[1])                  # [current, previous] kinematics
+    acc = np.zeros((2, 2, nm))                 # [current, previous] element d'' (drive, back)
     K = borrowed(owners[2])
     Fd = borrowed(owners[3])
     vectors = borrowed(owners[4])
@@ -1025,6 +1049,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     for j in range(nm):
         state[j] = 1
     new_state = np.ones(nm, np.int8)
+    why = np.zeros(nm, np.int8)                # 0 end, 1 cubic, 2 margin (the tally)
     fired = np.zeros(nm, np.bool_)
     limit = max(chatter_limit, 1)
     recent = np.zeros((nm, limit))
@@ -1072,6 +1097,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         bad = rhs(F, I, state, t, y, f, w)
         nfev += 1
         tally[T_FEV_START] += 1
+        element_accelerations(F, I, w, acc[cur])
         t_bad = t
         if bad < 0:
             cap_now = step_cap(F, I, state, kin[cur], cap_fraction, max_step)
@@ -1133,10 +1159,12 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
         prev = cur
         cur = 1 - cur
         kinematics(F, I, t, y, w, kin[cur])
+        element_accelerations(F, I, w, acc[cur])   # W_A: the step's last rhs, at (t, y)
         any_suspect = False
         n_extra = np.int64(0)
         for j in range(nm):
             suspect[j] = False
+            why[j] = 0
             if not I[I[SWITCHING] + j]:
                 continue
             s = state[j]
@@ -1149,7 +1177,12 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             b1, b2 = guard_pair(F, I, j, s, lo, lob, hyst)
             e1 = max(a1, a2)
             e2 = max(b1, b2)
-            if max(g1, g2) >= 0 or max(e1, e2) > -F[I[MARGIN] + j]:
+            gap = max(hermite_gap(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
+                                  kin[cur, 2, j], acc[prev, 0, j], acc[cur, 0, j], h),
+                      hermite_gap(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
+                                  kin[cur, 3, j], acc[prev, 1, j], acc[cur, 1, j], h))
+            if max(g1, g2) >= 0 or max(e1, e2) > -graze_margin(F[I[MARGIN] + j], gap):
+                why[j] = 0 if max(g1, g2) >= 0 else (1 if max(e1, e2) >= 0 else 2)
                 suspect[j] = True
                 any_suspect = True
                 extra[n_extra] = s_hi
@@ -1206,6 +1239,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             flank = new_state[j] if new_state[j] != 0 else state[j]
             rate = kin[cur, 3, j] if flank < 0 else kin[cur, 2, j]
             E, nev = record_event(E, nev, t_e, j, state[j], new_state[j], rate)
+            tally[T_EVENTS_END + why[j]] += 1
             if chatter_limit >= 1:
                 recent[j, recent_pos[j]] = t_e
                 recent_pos[j] = (recent_pos[j] + 1) % limit
@@ -1224,6 +1258,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             status, fail_t, fail_index = NON_FINITE_RHS, t_e, bad % nv
             break
         T, X, XD, S, nrec = record(T, X, XD, S, nrec, t_e, x_e, f_tmp, state)
+        element_accelerations(F, I, w, acc[cur])   # W_A at t_e in the new states
         if status != OK:
             break
         segments += 1

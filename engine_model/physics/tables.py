@@ -121,6 +121,47 @@ def hermite_extremes(d0, d1, r0, r1, h):
     return hi, lo, s_hi, s_lo
 
 
+def hermite_gap(d0, d1, r0, r1, a0, a1, h):
+    """Largest distance (m) on [0, h] between the cubic Hermite through (d, r) at both ends
+    and the quintic through (d, r, a) at both ends (a in m/s^2): an estimate of the cubic's
+    own interpolation error, which the graze check adds to its margin. The two differ by
+    D(s) = s^2 (1 - s)^2 (alpha + beta s) with D''(0) = 2 alpha = h^2 a0 - H''(0) and
+    D''(1) = 2 (alpha + beta) = h^2 a1 - H''(1) (H the cubic, s = t / h), so
+    |D| <= max(|alpha|, |alpha + beta|) / 16."""
+    step = d1 - d0
+    curve0 = h * h * a0 - (6 * step - h * (4 * r0 + 2 * r1))
+    curve1 = h * h * a1 - (-6 * step + h * (2 * r0 + 4 * r1))
+    return np.maximum(np.abs(curve0), np.abs(curve1)) / 32
+
+
+# the graze check's margin on a step: its fixed margin (m, a fraction of the backlash), or
+# where the cubic's own error is known (hermite_gap) GAP_SAFETY times that error plus
+# GAP_FLOOR of the fixed margin, whichever is smaller
+GAP_SAFETY = 2.0
+GAP_FLOOR = 1e-3
+
+
+def graze_margin(margin, gap):
+    """The margin (m) of the graze check on a step: ``gap`` NaN keeps ``margin``."""
+    return np.fmin(margin, GAP_SAFETY * gap + GAP_FLOOR * margin)
+
+
+@compiled()
+def graze_margin_jit(margin, gap):
+    """graze_margin for one element."""
+    adaptive = GAP_SAFETY * gap + GAP_FLOOR * margin
+    return adaptive if adaptive < margin else margin
+
+
+@compiled()
+def hermite_gap_jit(d0, d1, r0, r1, a0, a1, h):
+    """hermite_gap for one element."""
+    step = d1 - d0
+    curve0 = h * h * a0 - (6 * step - h * (4 * r0 + 2 * r1))
+    curve1 = h * h * a1 - (-6 * step + h * (2 * r0 + 4 * r1))
+    return max(abs(curve0), abs(curve1)) / 32
+
+
 @compiled()
 def hermite_extremes_jit(d0, d1, r0, r1, h):
     """hermite_extremes for one element: (hi, lo, s_hi, s_lo)."""
