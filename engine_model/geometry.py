@@ -7,6 +7,7 @@ speeds the drives give through the meshes.
 from __future__ import annotations
 
 import dataclasses
+import threading
 from dataclasses import dataclass
 from typing import Callable
 
@@ -346,10 +347,36 @@ def _kinematics(train: GearTrain, fail: Fail) -> Kinematics:
         raise fail(f"Pinocchio could not build the model: {exc}", None) from None
 
 
+# the fields of a GearTrain that train_geometry reads (drives and initial velocities only
+# through TrainGeometry.train, which is the caller's): with_speed, with_load_phase, ...
+# make new trains that share these very objects, so a sweep's cases build the geometry once
+GEOMETRY_FIELDS = ("bodies", "joints", "gravity", "initial_position", "meshes", "gears",
+                   "contacts")
+_GEOMETRIES = threading.local()      # per thread: Kinematics holds Pinocchio's workspace
+_GEOMETRY_MEMO_SIZE = 4
+
+
 def train_geometry(train: GearTrain, fail: Fail) -> TrainGeometry:
     """Build the Pinocchio model of ``train`` and check what only it can tell: mesh lines
     tangent to their base circles and fixed in space, no joint without inertia, a regular
-    mass matrix; whether the mass matrix and gravity are constant."""
+    mass matrix; whether the mass matrix and gravity are constant. A train whose
+    GEOMETRY_FIELDS are the very objects of one built before (the description is frozen)
+    gets that geometry again, with ``train`` as its train; its arrays are read-only."""
+    parts = tuple(getattr(train, name) for name in GEOMETRY_FIELDS)
+    memo = _GEOMETRIES.__dict__.setdefault("memo", [])
+    for kept, geometry in memo:           # identity: equal objects may still be other ones
+        if all(a is b for a, b in zip(kept, parts)):
+            return dataclasses.replace(geometry, train=train)
+    geometry = _train_geometry(train, fail)
+    for value in vars(geometry).values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    memo.insert(0, (parts, geometry))     # the parts stay referenced: no id is reused
+    del memo[_GEOMETRY_MEMO_SIZE:]
+    return geometry
+
+
+def _train_geometry(train: GearTrain, fail: Fail) -> TrainGeometry:
     kin = _kinematics(train, fail)
     nv = len(train.joints)
     index = {n: i for i, n in enumerate(train.joint_names)}

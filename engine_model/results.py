@@ -154,17 +154,26 @@ def save_run(run: Run, path: str | Path, keep: str = "full", output_rate: float 
     The HDF5 image is built in memory and then written through
     a temporary file in the same folder and a rename, so that a crash or a full disk never
     leaves a partial file under the final name (and HDF5 never sees a failing disk)."""
+    from .atomic import write_bytes
+    write_bytes(Path(path), run_image(run, keep, output_rate, impacts))
+
+
+def run_image(run: Run, keep: str = "full", output_rate: float | None = None,
+              impacts: dict | None = None, finish=None) -> bytes:
+    """The bytes of the result file save_run writes; ``finish(f)`` is called on the open
+    h5py File last (a sweep's worker seals its case file there, without a disk round trip)."""
     import io
 
     import h5py
-    from .atomic import write_bytes
     run = decimated(run, keep, output_rate)
     buffer = io.BytesIO()
     with h5py.File(buffer, "w") as f:
         _write(f, run)
         if impacts is not None:
             write_impacts(f, impacts)
-    write_bytes(Path(path), buffer.getvalue())
+        if finish is not None:
+            finish(f)
+    return buffer.getvalue()
 
 
 def write_impacts(f, impacts: dict, resizable: bool = False) -> None:

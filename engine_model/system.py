@@ -183,8 +183,24 @@ class _JournalContact:
     law = "elastobacklash"
 
 
+_SYSTEMS: list = []          # (train, System) of the last trains built, newest first
+_SYSTEM_MEMO_SIZE = 4
+
+
 def build_system(train: GearTrain, fail: Fail | None = None) -> System:
-    """Flat arrays of ``train``; ``fail(message, line)`` makes the error to raise."""
+    """Flat arrays of ``train``; ``fail(message, line)`` makes the error to raise. The
+    description and the System are frozen: the same train object (simulated again) gets
+    the System built for it before."""
+    for kept, built in list(_SYSTEMS):
+        if kept is train:
+            return built
+    built = _build_system(train, fail)
+    _SYSTEMS.insert(0, (train, built))   # the train stays referenced: no id is reused
+    del _SYSTEMS[_SYSTEM_MEMO_SIZE:]
+    return built
+
+
+def _build_system(train: GearTrain, fail: Fail | None) -> System:
     if fail is None:
         def fail(message, line):
             return ModelError(message, train.path, line)

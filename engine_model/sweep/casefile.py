@@ -49,8 +49,13 @@ def seal(path: Path) -> None:
     """Add the checksum and the record's format version to the case file at ``path``."""
     import h5py
     with h5py.File(path, "r+") as f:
-        f.attrs[VERSION_ATTR] = CASE_FORMAT_VERSION
-        f.attrs[CHECKSUM_ATTR] = data_sha256(f)
+        seal_open(f)
+
+
+def seal_open(f) -> None:
+    """seal() on an open, writable h5py File (the worker's image in memory)."""
+    f.attrs[VERSION_ATTR] = CASE_FORMAT_VERSION
+    f.attrs[CHECKSUM_ATTR] = data_sha256(f)
 
 
 def read_case_meta(path: Path, verify: bool = False) -> dict:

@@ -19,7 +19,6 @@ import json
 import os
 import signal
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -27,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EngineModelError
-from .casefile import seal
+from .casefile import seal_open
 from .plan import SweepError, case_model, model_files, one_line
 
 TRACE_ENV = "ENGINE_MODEL_SWEEP_TRACE"
@@ -174,7 +173,7 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
     record = dict(case_id=job["case_id"], attempt=job["attempt"], pid=os.getpid())
     limit = job["timeout"]
     try:
-        from ..results import save_run
+        from ..results import run_image
         from ..simulate import simulate
         from ..version import __version__
         if job["version"] != __version__:
@@ -222,11 +221,7 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
         run = dataclasses.replace(run, meta={**run.meta, "sweep_case": case_meta})
         # as the file stores it (JSON): the driver need not open the file to read it back
         record["case_meta"] = json.loads(json.dumps(case_meta))
-        with tempfile.TemporaryDirectory(prefix="engine-model-case-") as tmp:
-            path = Path(tmp) / "case.h5"
-            save_run(run, path, keep=keep, impacts=table)
-            seal(path)
-            data = path.read_bytes()
+        data = run_image(run, keep=keep, impacts=table, finish=seal_open)
         record.update(status="ok" if run.status == 0 else "failed",
                       message="" if run.status == 0 else run.message, h5=data)
     except InputsChanged as exc:
