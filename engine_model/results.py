@@ -160,20 +160,51 @@ def save_run(run: Run, path: str | Path, keep: str = "full", output_rate: float 
 
 def run_image(run: Run, keep: str = "full", output_rate: float | None = None,
               impacts: dict | None = None, finish=None) -> bytes:
-    """The bytes of the result file save_run writes; ``finish(f)`` is called on the open
-    h5py File last (a sweep's worker seals its case file there, without a disk round trip)."""
+    """The bytes of the result file save_run writes. ``finish(f, written)`` is called last
+    with the open h5py File and {path: values} of every dataset written, as the file gives
+    them back (a sweep's worker seals its case file there, hashing what it wrote rather
+    than reading each dataset back through h5py)."""
     import io
 
     import h5py
     run = decimated(run, keep, output_rate)
     buffer = io.BytesIO()
     with h5py.File(buffer, "w") as f:
-        _write(f, run)
+        log = DatasetLog(f)
+        _write(log, run)
         if impacts is not None:
-            write_impacts(f, impacts)
+            write_impacts(log, impacts)
         if finish is not None:
-            finish(f)
+            finish(f, log.written)
     return buffer.getvalue()
+
+
+class DatasetLog:
+    """An h5py Group that notes the values of each dataset created through it (or through
+    the groups it creates) in ``written``: path -> array of the dataset's dtype and shape
+    (strings stay str: h5py reads them back as their UTF-8 bytes)."""
+
+    def __init__(self, group, prefix: str = "", written: dict | None = None):
+        self._group, self._prefix = group, prefix
+        self.written = {} if written is None else written
+
+    def __getattr__(self, name):
+        return getattr(self._group, name)
+
+    def __getitem__(self, name):
+        return self._group[name]
+
+    def create_dataset(self, name, data, **options):
+        ds = self._group.create_dataset(name, data=data, **options)
+        values = np.asarray(data)
+        if ds.dtype.kind != "O":
+            values = values.astype(ds.dtype, copy=False)
+        self.written[self._prefix + name] = values.reshape(ds.shape)
+        return ds
+
+    def create_group(self, name):
+        return DatasetLog(self._group.create_group(name), f"{self._prefix}{name}/",
+                          self.written)
 
 
 def write_impacts(f, impacts: dict, resizable: bool = False) -> None:

@@ -196,3 +196,51 @@ def test_a_metrics_only_record_keeps_the_ends_the_changes_and_the_impacts(tmp_pa
     again = load_impacts(tmp_path / "m.h5")
     for name, values in table.items():
         np.testing.assert_array_equal(again[name], values)
+
+
+def sealed_both_ways(run, table, tmp_path):
+    """The worker's case image sealed from what it wrote, and the same run written by
+    save_run and sealed by reading every dataset back (how case files were sealed before)."""
+    from engine_model.results import run_image
+    from engine_model.sweep.casefile import seal, seal_written
+    new = tmp_path / "new.h5"
+    new.write_bytes(run_image(run, keep="decimated", impacts=table, finish=seal_written))
+    old = tmp_path / "old.h5"
+    save_run(run, old, keep="decimated", impacts=table)
+    seal(old)
+    return new, old
+
+
+@pytest.mark.parametrize("which", ["idler", "contact-ratio pair"])
+def test_a_case_sealed_in_memory_has_the_checksum_of_one_read_back(which, tree, tmp_path):
+    """The checksum's definition (every dataset as h5py reads it back, in path order, and
+    the record) is unchanged: the in-memory seal gives the file's data_sha256 exactly, files
+    sealed the old way verify, and a changed value in the image is found. The pair has a
+    stiffness variation (datasets in sub-groups), the idler strings, loads and impacts."""
+    import dataclasses
+
+    import h5py
+    from test_gear_data_models import pair_model
+
+    from engine_model.impact_table import impact_table
+    from engine_model.sweep.casefile import CHECKSUM_ATTR, data_sha256, read_case_meta
+    if which == "idler":
+        run = em.simulate(em.load_model(IDLER), 0.02)
+    else:
+        run = em.simulate(em.load_model(pair_model(tree, 'stiffness_variation="contact_ratio"')),
+                          2e-3)
+        assert (run.parameters.contact_kvar_joint >= 0).any()
+    table = impact_table(run, 1e-4, window=(0.0, float(run.t[-1])))
+    if which == "idler":
+        assert len(table["impact_time"]) > 0
+    record = dict(case_id="c1", phases={"T1": 0.0}, note="ü")     # a non-ASCII string too
+    run = dataclasses.replace(run, meta={**run.meta, "sweep_case": record})
+    new, old = sealed_both_ways(run, table, tmp_path)
+    with h5py.File(new, "r") as f, h5py.File(old, "r") as g:
+        assert f.attrs[CHECKSUM_ATTR] == data_sha256(f) == data_sha256(g) == g.attrs[CHECKSUM_ATTR]
+    for path in (new, old):
+        assert read_case_meta(path, verify=True)["case_id"] == "c1"
+    with h5py.File(new, "r+") as f:      # one value changed: no longer as sealed
+        f["mesh_half_backlash"][0] += 1e-6
+    with pytest.raises(em.errors.ResultFileError, match="damaged"):
+        read_case_meta(new, verify=True)

@@ -29,10 +29,15 @@ def data_sha256(f) -> str:
     names: list[str] = []
     f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset)
                  else None)
+    return arrays_sha256({name: f[name][()] for name in names}, f.attrs.get("sweep_case", ""))
+
+
+def arrays_sha256(datasets: dict, record) -> str:
+    """data_sha256 of a file with these datasets (path: values as h5py reads them back;
+    str where it gives UTF-8 bytes) and sweep_case attribute ``record``."""
     digest = hashlib.sha256()
-    for name in sorted(names):
-        data = f[name][()]
-        array = np.asarray(data)
+    for name in sorted(datasets):
+        array = np.asarray(datasets[name])
         digest.update(f"{name}\0{array.dtype.str}\0{array.shape}\0".encode())
         if array.dtype.kind == "O":
             for item in array.ravel():
@@ -41,7 +46,7 @@ def data_sha256(f) -> str:
         else:
             digest.update(np.ascontiguousarray(array, dtype=array.dtype.newbyteorder("<"))
                           .tobytes())
-    digest.update(str(f.attrs.get("sweep_case", "")).encode())
+    digest.update(str(record).encode())
     return digest.hexdigest()
 
 
@@ -49,13 +54,15 @@ def seal(path: Path) -> None:
     """Add the checksum and the record's format version to the case file at ``path``."""
     import h5py
     with h5py.File(path, "r+") as f:
-        seal_open(f)
+        f.attrs[VERSION_ATTR] = CASE_FORMAT_VERSION
+        f.attrs[CHECKSUM_ATTR] = data_sha256(f)
 
 
-def seal_open(f) -> None:
-    """seal() on an open, writable h5py File (the worker's image in memory)."""
+def seal_written(f, written: dict) -> None:
+    """seal() on the open h5py File ``f`` being built, from ``written`` (results.run_image:
+    the values of every dataset it wrote), without reading the datasets back."""
     f.attrs[VERSION_ATTR] = CASE_FORMAT_VERSION
-    f.attrs[CHECKSUM_ATTR] = data_sha256(f)
+    f.attrs[CHECKSUM_ATTR] = arrays_sha256(written, f.attrs.get("sweep_case", ""))
 
 
 def read_case_meta(path: Path, verify: bool = False) -> dict:

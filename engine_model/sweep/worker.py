@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EngineModelError
-from .casefile import seal_open
+from .casefile import seal_written
 from .plan import SweepError, case_model, model_files, one_line
 
 TRACE_ENV = "ENGINE_MODEL_SWEEP_TRACE"
@@ -221,7 +221,7 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
         run = dataclasses.replace(run, meta={**run.meta, "sweep_case": case_meta})
         # as the file stores it (JSON): the driver need not open the file to read it back
         record["case_meta"] = json.loads(json.dumps(case_meta))
-        data = run_image(run, keep=keep, impacts=table, finish=seal_open)
+        data = run_image(run, keep=keep, impacts=table, finish=seal_written)
         record.update(status="ok" if run.status == 0 else "failed",
                       message="" if run.status == 0 else run.message, h5=data)
     except InputsChanged as exc:
