@@ -275,6 +275,9 @@ class Store:
         from ..atomic import write_bytes, write_text
         df = self.frame()
         manifest = self.manifest()
+        # pandas deep-copies attrs (the manifest) into every column it hands out: without
+        # them, writing the summary took the driver 0.1-0.3 s of CPU more each time
+        attrs, df.attrs = df.attrs, {}
         table = pa.Table.from_pandas(df, preserve_index=False)
         meta = dict(table.schema.metadata or {})
         meta[SUMMARY_METADATA_KEY] = json.dumps(manifest).encode()
@@ -283,6 +286,7 @@ class Store:
         pq.write_table(table, sink)
         write_bytes(self.out / "summary.parquet", sink.getvalue().to_pybytes())
         write_text(self.out / "summary.csv", df.to_csv(index=False, float_format="%.17g"))
+        df.attrs = attrs
         write_text(self.out / "sweep.json", json.dumps(manifest, indent=1) + "\n")
         self.last_write = time.monotonic()
         return df
