@@ -68,3 +68,17 @@ def test_a_train_with_another_geometry_field_is_built_again(train):
     index = built.joint_names.index(joint)
     assert built.q0[index] == 0.3 and build_system(train).q0[index] != 0.3
     assert np.array_equal(built.mass_matrix, fresh.mass_matrix)
+
+
+def test_the_flat_buffers_are_packed_once_per_system_and_equal_a_fresh_pack(train):
+    from engine_model.compiled.integrator import packed
+    from engine_model.compiled.pack import pack
+    sys_ = build_system(train)
+    F, I = packed(sys_)
+    again = packed(sys_)
+    assert again[0] is F and again[1] is I
+    fresh_F, fresh_I = pack(build_system(copy.deepcopy(train)))
+    np.testing.assert_array_equal(F, fresh_F)
+    np.testing.assert_array_equal(I, fresh_I)
+    other = dataclasses.replace(sys_, v0=sys_.v0 + 1.0)      # a new System: packed anew
+    assert packed(other)[0] is not F

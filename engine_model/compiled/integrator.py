@@ -27,6 +27,19 @@ TOO_SMALL_STEP = "Required step size is less than spacing between numbers."
 FALLBACK_NOTE = ("scipy (the compiled backend's fallback: the mass matrix depends on the "
                  "configuration)")
 _EPS = np.finfo(float).eps
+PACK_MEMO = 4           # Systems whose flat buffers are kept (build_system memoises Systems)
+_PACKED: list = []      # (System, F, I), newest last; the System held, so its id stays its
+
+
+def packed(sys: System) -> tuple[np.ndarray, np.ndarray]:
+    """pack(sys), once per System object (a System is frozen; the kernels only read F, I)."""
+    for entry in _PACKED:
+        if entry[0] is sys:
+            return entry[1], entry[2]
+    F, I = pack(sys)
+    _PACKED.append((sys, F, I))
+    del _PACKED[:-PACK_MEMO]
+    return F, I
 
 
 def integrate_compiled(sys: System, t_start: float, t_end: float, settings: SolverSettings,
@@ -72,7 +85,7 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
                       f"`rtol = np.maximum(rtol, {100 * _EPS})`.", stacklevel=2)
         rtol = 100 * _EPS
     spacing = 0.0 if not settings.output_rate else 1.0 / settings.output_rate
-    F, I = pack(sys)
+    F, I = packed(sys)
     handed = [0]            # events handed out to the sink
     key = id(handed)
 
