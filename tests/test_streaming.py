@@ -34,13 +34,14 @@ INTEGRATED = ("t", "positions", "velocities", "accelerations", "states", "work_i
 SERIES = INTEGRATED + ("deflections", "deflection_rates", "deflection_accelerations",
                        "forces", "kinetic_energy", "potential_energy", "load_torques")
 # Per impact, the impulse is (b - a) * sum_k w_k |F(x_k)| over 7 Gauss-Legendre nodes
-# (rattle._integrals). The streamed table evaluates it on the samples of a chunk, the
-# reference on those of the whole run: the same rows, so the same numbers, unless BLAS
-# evaluates the 7-term dot product of a row in another order for another row count
-# (blocked kernel against its remainder loop). Each order errs by at most 6 eps times the
-# sum of the (positive) terms, so two orders differ by at most 12 eps of the impulse;
-# 64 eps leaves room for the Bernstein sign test (a dgemm) taking the other, equally exact,
-# branch of the root splitting on a row whose coefficient is 0 to rounding.
+# (rattle_dense.integrals), on pieces cut at the real roots of F (batched companion
+# eigenvalues, LAPACK). The streamed table evaluates it on the samples of a chunk, the
+# reference on those of the whole run: the same rows. The sums are written out term by
+# term (no BLAS), so they are the same numbers; the roots come from LAPACK on another
+# batch of matrices, which may split a row at a root differing by a few ulp: each piece's
+# 7-node sum errs by at most 6 eps of its (positive) terms, so the two splittings differ
+# by at most 12 eps of the impulse; 64 eps leaves room for the sign test taking the other,
+# equally exact, branch on a row whose coefficient is 0 to rounding.
 IMPULSE_RTOL = 64 * np.finfo(float).eps
 
 
