@@ -127,9 +127,10 @@ assert (BLOCK_F == HEADER + len(FLOAT_FIELDS) - 1
 
 # rows of the work array: q, v, generalized force Q, F G, accelerations, then per element
 # force, spring force, deflection, rate, cam slope, stiffness-factor slope; drive
-# accelerations; Q_f - M_fp a_p
-W_Q, W_V, W_GQ, W_FG, W_A, W_F, W_FS, W_D, W_R, W_CS, W_KFS, W_AP, W_RF = range(13)
-N_WORK = 13
+# accelerations; Q_f - M_fp a_p; per drive its table's value, slope and dvalue/dalpha
+(W_Q, W_V, W_GQ, W_FG, W_A, W_F, W_FS, W_D, W_R, W_CS, W_KFS, W_AP, W_RF, W_DT, W_DS,
+ W_DN) = range(16)
+N_WORK = 16
 
 
 @njit(cache=True, error_model="numpy")
@@ -207,8 +208,9 @@ def clock(F, I, t):
 # --- kinematics and the right-hand side -------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def joint_motion(F, I, t, x, w):
-    """q and v of every joint into the work rows W_Q, W_V (drives follow their tables);
-    returns the nominal time tau (t but in a run-up)."""
+    """q and v of every joint into the work rows W_Q, W_V (drives follow their tables), and
+    each drive's table value, slope in angle and dvalue/dalpha at its angle into W_DT,
+    W_DS, W_DN (for its acceleration in rhs); returns the clock at t (`clock`)."""
     nv = I[NV]
     oq0 = I[Q0]
     om = I[OMEGA]
@@ -216,20 +218,20 @@ def joint_motion(F, I, t, x, w):
     for i in range(nv):
         w[W_Q, i] = F[oq0 + i] + F[om + i] * tau + x[i]
         w[W_V, i] = F[om + i] * r + x[nv + i]
+    odof, otab, ontab = I[DRIVE_DOF], I[DRIVE_TAB], I[DRIVE_NTAB]
+    ospeed, oscale = I[DRIVE_SPEED], I[DRIVE_SCALE]
     for p in range(I[NDRIVE]):
-        dof = I[I[DRIVE_DOF] + p]
-        value = 0.0
-        tab = I[I[DRIVE_TAB] + p]
+        dof = I[odof + p]
+        value, slope, step = 0.0, 0.0, 0.0
+        tab = I[otab + p]
         if tab >= 0:
-            ntab = I[I[DRIVE_NTAB] + p]
-            if ntab > 1:
-                value, _, _ = speed_spline(F, I, tab, ntab, g, alpha, w[W_Q, dof])
-            else:
-                value, _ = spline(F, I, tab, w[W_Q, dof])
-        speed, _ = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, 0.0,
-                                    r, 0.0, 0.0)
+            value, slope, step = speed_spline(F, I, tab, I[ontab + p], g, alpha, w[W_Q, dof])
+        speed, _ = drive_motion_jit(F[ospeed + p], F[oscale + p], value, 0.0, r, 0.0, 0.0)
         w[W_V, dof] = speed
-    return tau
+        w[W_DT, p] = value
+        w[W_DS, p] = slope
+        w[W_DN, p] = step
+    return tau, r, rate, g, alpha, alpha_rate
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -243,44 +245,60 @@ def flank_row(F, I, j, back):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def element_motion(F, I, j, back, t, x, w):
+def mesh_fields(I):
+    """The field offsets element_motion reads, read once per pass over the elements (a
+    store into w may alias I for the compiler, which then reloads them per element)."""
+    return (I[G_PTR], I[G_IDX], I[G_VAL], I[GB_PTR], I[GB_IDX], I[GB_VAL], I[OFFSET],
+            I[OFFSET_BACK], I[DRIFT], I[DRIFT_BACK], I[CAM_DOF], I[CAM_TAB], I[CAM_PHASE],
+            I[CAM_SCALE], I[JOURNAL_OF], I[JOURNAL_DOF])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def element_motion(F, I, o, j, back, t, x, w):
     """Deflection, rate and cam slope of contact element j on one flank at nominal time t
-    (joint_motion must have filled W_Q, W_V for the same time and x)."""
-    ptr, idx, val, offset, drift = flank_row(F, I, j, back)
+    (joint_motion must have filled W_Q, W_V for the same time and x; o: mesh_fields), and
+    the flank's Jacobian row: its CSR index and value offsets and entries start .. stop."""
+    if back:
+        ptr, idx, val, offset, drift = o[3], o[4], o[5], F[o[7] + j], F[o[9] + j]
+    else:
+        ptr, idx, val, offset, drift = o[0], o[1], o[2], F[o[6] + j], F[o[8] + j]
+    start = I[ptr + j]
+    stop = I[ptr + j + 1]
     d = 0.0
     rate = 0.0
-    for k in range(I[ptr + j], I[ptr + j + 1]):
+    for k in range(start, stop):
         i = I[idx + k]
         g = F[val + k]
         d += x[i] * g
         rate += w[W_V, i] * g
     d = d + offset + drift * t
     slope = 0.0
-    cam = I[I[CAM_DOF] + j]
+    cam = I[o[10] + j]
     if cam >= 0:
-        value, s = spline(F, I, I[I[CAM_TAB] + j], w[W_Q, cam] - F[I[CAM_PHASE] + j])
-        lift, slope, extra = cam_lift_jit(F[I[CAM_SCALE] + j], value, s, w[W_V, cam])
+        value, s = spline(F, I, I[o[11] + j], w[W_Q, cam] - F[o[12] + j])
+        lift, slope, extra = cam_lift_jit(F[o[13] + j], value, s, w[W_V, cam])
         d += lift
         rate += extra
-    journal = I[I[JOURNAL_OF] + j]
+    journal = I[o[14] + j]
     if journal >= 0:                           # a journal's dry contact: d = e
-        jx = I[I[JOURNAL_DOF] + 3 * journal]
-        jy = I[I[JOURNAL_DOF] + 3 * journal + 1]
+        jx = I[o[15] + 3 * journal]
+        jy = I[o[15] + 3 * journal + 1]
         e, e_rate, _, _ = journal_deflection_jit(w[W_Q, jx], w[W_Q, jy], w[W_V, jx],
                                                  w[W_V, jy])
         d += e
         rate += e_rate
-    return d, rate, slope
+    return d, rate, slope, idx, val, start, stop
 
 
 @njit(cache=True, error_model="numpy")
 def kinematics(F, I, t, x, w, out):
     """out[0] d, out[1] d_back, out[2] rate, out[3] rate_back of every element (rhs.py
     `kinematics`)."""
-    tau = joint_motion(F, I, t, x, w)
+    tau = joint_motion(F, I, t, x, w)[0]
+    o = mesh_fields(I)
     for j in range(I[NMESH]):
         for flank in range(2):                 # 0 drive, 1 back
-            d, r, _ = element_motion(F, I, j, flank == 1, tau, x, w)
+            d, r, _, _, _, _, _ = element_motion(F, I, o, j, flank == 1, tau, x, w)
             out[flank, j] = d
             out[2 + flank, j] = r
 
@@ -372,9 +390,12 @@ def rhs(F, I, state, t, x, out, w):
     non-finite generalized force, else the first non-finite entry of f."""
     nv = I[NV]
     nm = I[NMESH]
-    t_nom = joint_motion(F, I, t, x, w)
-    _, ratio, ratio_rate, g, alpha, alpha_rate = clock(F, I, t)
-    # element forces (field offsets read once: stores into w may alias I for the compiler)
+    t_nom, ratio, ratio_rate, g, alpha, alpha_rate = joint_motion(F, I, t, x, w)
+    # element forces, and Q's share F G_active scattered in the same pass (field offsets
+    # read once: stores into w may alias I for the compiler)
+    for i in range(nv):
+        w[W_FG, i] = 0.0
+    o = mesh_fields(I)
     ohalf = I[HALF]
     ostiff = I[STIFFNESS]
     odamp = I[DAMPING]
@@ -384,7 +405,7 @@ def rhs(F, I, state, t, x, out, w):
     oapart = I[DAMPING_APART]
     for j in range(nm):
         s = state[j]
-        d, rate, slope = element_motion(F, I, j, s < 0, t_nom, x, w)
+        d, rate, slope, idx, val, start, stop = element_motion(F, I, o, j, s < 0, t_nom, x, w)
         f = 1.0
         f_slope = 0.0
         kvar = I[okvar + j]
@@ -393,25 +414,15 @@ def rhs(F, I, state, t, x, out, w):
         k = F[ostiff + j] * f
         force, spring = contact_force_jit(s, d, rate, k, F[odamp + j], F[ohalf + j],
                                           I[olaw + j])
-        w[W_F, j] = force + backlash_damping_force_jit(s, rate, F[oapart + j])
+        force = force + backlash_damping_force_jit(s, rate, F[oapart + j])
+        w[W_F, j] = force
         w[W_FS, j] = spring
         w[W_D, j] = d
         w[W_R, j] = rate
         w[W_CS, j] = slope
         w[W_KFS, j] = f_slope
-    # generalized forces: Q = gravity - F G_active
-    for i in range(nv):
-        w[W_FG, i] = 0.0
-    gd_ptr, gd_idx, gd_val = I[G_PTR], I[G_IDX], I[G_VAL]
-    gb_ptr, gb_idx, gb_val = I[GB_PTR], I[GB_IDX], I[GB_VAL]
-    for j in range(nm):
-        if state[j] < 0:
-            ptr, idx, val = gb_ptr, gb_idx, gb_val
-        else:
-            ptr, idx, val = gd_ptr, gd_idx, gd_val
-        force = w[W_F, j]
-        for k in range(I[ptr + j], I[ptr + j + 1]):
-            w[W_FG, I[idx + k]] += force * F[val + k]
+        for e in range(start, stop):
+            w[W_FG, I[idx + e]] += force * F[val + e]
     og = I[GRAVITY]
     for i in range(nv):
         w[W_GQ, i] = F[og + i] - w[W_FG, i]
@@ -458,13 +469,8 @@ def rhs(F, I, state, t, x, out, w):
     nd = I[NDRIVE]
     for p in range(nd):
         dof = I[I[DRIVE_DOF] + p]
-        value, s, step = 0.0, 0.0, 0.0
-        tab = I[I[DRIVE_TAB] + p]
-        if tab >= 0:
-            value, s, step = speed_spline(F, I, tab, I[I[DRIVE_NTAB] + p], g, alpha,
-                                          w[W_Q, dof])
-        _, a_p = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, s,
-                                  ratio, ratio_rate, step * alpha_rate)
+        _, a_p = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], w[W_DT, p],
+                                  w[W_DS, p], ratio, ratio_rate, w[W_DN, p] * alpha_rate)
         w[W_AP, p] = a_p
         w[W_A, dof] = a_p
     nf = I[NFREE]
@@ -485,7 +491,9 @@ def rhs(F, I, state, t, x, out, w):
         for k in range(I[optr + r], I[optr + r + 1]):
             acc += w[W_RF, I[oidx + k]] * F[oval + k]
         w[W_A, I[ofree + r]] = acc
-    p_drive = mass_blocks(F, I, w)        # the varying blocks' a, their drives' M_p a v_p
+    p_drive = 0.0                         # the varying blocks' a, their drives' M_p a v_p
+    if I[I[BLOCK_I]]:
+        p_drive = mass_blocks(F, I, w)
     optr, oidx, oval = I[MP_PTR], I[MP_IDX], I[MP_VAL]
     for p in range(nd):
         acc = 0.0
