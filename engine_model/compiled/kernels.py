@@ -173,6 +173,13 @@ def touch(owners):
     return len(owners)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def nn(i):
+    """Index i (>= 0) as unsigned: numba then leaves out the wraparound of negative indices
+    (three instructions per access) in the right-hand side's loops."""
+    return np.uint64(i)
+
+
 # --- tables ----------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def spline(F, I, tab, theta):
@@ -216,8 +223,8 @@ def joint_motion(F, I, t, x, w):
     om = I[OMEGA]
     tau, r, rate, g, alpha, alpha_rate = clock(F, I, t)
     for i in range(nv):
-        w[W_Q, i] = F[oq0 + i] + F[om + i] * tau + x[i]
-        w[W_V, i] = F[om + i] * r + x[nv + i]
+        w[W_Q, nn(i)] = F[nn(oq0 + i)] + F[nn(om + i)] * tau + x[nn(i)]
+        w[W_V, nn(i)] = F[nn(om + i)] * r + x[nn(nv + i)]
     odof, otab, ontab = I[DRIVE_DOF], I[DRIVE_TAB], I[DRIVE_NTAB]
     ospeed, oscale = I[DRIVE_SPEED], I[DRIVE_SCALE]
     for p in range(I[NDRIVE]):
@@ -262,13 +269,13 @@ def element_motion(F, I, o, j, back, t, x, w):
         ptr, idx, val, offset, drift = o[3], o[4], o[5], F[o[7] + j], F[o[9] + j]
     else:
         ptr, idx, val, offset, drift = o[0], o[1], o[2], F[o[6] + j], F[o[8] + j]
-    start = I[ptr + j]
-    stop = I[ptr + j + 1]
+    start = I[nn(ptr + j)]
+    stop = I[nn(ptr + j + 1)]
     d = 0.0
     rate = 0.0
     for k in range(start, stop):
-        i = I[idx + k]
-        g = F[val + k]
+        i = nn(I[nn(idx + k)])
+        g = F[nn(val + k)]
         d += x[i] * g
         rate += w[W_V, i] * g
     d = d + offset + drift * t
@@ -394,7 +401,7 @@ def rhs(F, I, state, t, x, out, w):
     # element forces, and Q's share F G_active scattered in the same pass (field offsets
     # read once: stores into w may alias I for the compiler)
     for i in range(nv):
-        w[W_FG, i] = 0.0
+        w[W_FG, nn(i)] = 0.0
     o = mesh_fields(I)
     ohalf = I[HALF]
     ostiff = I[STIFFNESS]
@@ -422,16 +429,16 @@ def rhs(F, I, state, t, x, out, w):
         w[W_CS, j] = slope
         w[W_KFS, j] = f_slope
         for e in range(start, stop):
-            w[W_FG, I[idx + e]] += force * F[val + e]
+            w[W_FG, nn(I[nn(idx + e)])] += force * F[nn(val + e)]
     og = I[GRAVITY]
     for i in range(nv):
-        w[W_GQ, i] = F[og + i] - w[W_FG, i]
+        w[W_GQ, nn(i)] = F[nn(og + i)] - w[W_FG, nn(i)]
     ocam = I[CAM_DOF]
     for j in range(nm):
         cam = I[ocam + j]
         if cam >= 0:
             w[W_GQ, cam] -= w[W_F, j] * w[W_CS, j]
-    p_film = journal_forces(F, I, w)
+    p_film = journal_forces(F, I, w) if I[NJOURNAL] else 0.0
     for j in range(nm):
         kvar = I[okvar + j]
         if kvar >= 0:
@@ -440,13 +447,13 @@ def rhs(F, I, state, t, x, out, w):
     p_diss = 0.0
     osdof, osk, osc, osp = I[SPRING_DOF], I[SPRING_K], I[SPRING_C], I[SPRING_P]
     for i in range(I[NSPRING]):
-        dof = I[osdof + i]
+        dof = nn(I[nn(osdof + i)])
         vb = w[W_V, dof]
-        c = F[osc + i]
-        w[W_GQ, dof] -= (F[osp + i] + F[osk + i] * w[W_Q, dof] + c * vb)
+        c = F[nn(osc + i)]
+        w[W_GQ, dof] -= (F[nn(osp + i)] + F[nn(osk + i)] * w[W_Q, dof] + c * vb)
         p_diss += c * vb * vb
     for j in range(nm):
-        p_diss += contact_dissipated_power_jit(w[W_F, j], w[W_FS, j], w[W_R, j])
+        p_diss += contact_dissipated_power_jit(w[W_F, nn(j)], w[W_FS, nn(j)], w[W_R, nn(j)])
     p_diss += p_film
     p_load = 0.0
     oangle, ophase, okind, otab = I[LOAD_ANGLE_DOF], I[LOAD_PHASE], I[LOAD_KIND], I[LOAD_TAB]
@@ -484,13 +491,13 @@ def rhs(F, I, state, t, x, out, w):
             w[W_RF, r] = w[W_GQ, I[ofree + r]] - acc
     else:
         for r in range(nf):
-            w[W_RF, r] = w[W_GQ, I[ofree + r]]
+            w[W_RF, nn(r)] = w[W_GQ, nn(I[nn(ofree + r)])]
     optr, oidx, oval = I[MINV_PTR], I[MINV_IDX], I[MINV_VAL]
     for r in range(nf):
         acc = 0.0
-        for k in range(I[optr + r], I[optr + r + 1]):
-            acc += w[W_RF, I[oidx + k]] * F[oval + k]
-        w[W_A, I[ofree + r]] = acc
+        for k in range(I[nn(optr + r)], I[nn(optr + r + 1)]):
+            acc += w[W_RF, nn(I[nn(oidx + k)])] * F[nn(oval + k)]
+        w[W_A, nn(I[nn(ofree + r)])] = acc
     p_drive = 0.0                         # the varying blocks' a, their drives' M_p a v_p
     if I[I[BLOCK_I]]:
         p_drive = mass_blocks(F, I, w)
@@ -503,12 +510,17 @@ def rhs(F, I, state, t, x, out, w):
         p_drive += (acc - w[W_GQ, dof]) * w[W_V, dof]
     om = I[OMEGA]
     for i in range(nv):
-        out[i] = w[W_V, i] - F[om + i] * ratio
-        out[nv + i] = w[W_A, i] - F[om + i] * ratio_rate
+        out[nn(i)] = w[W_V, nn(i)] - F[nn(om + i)] * ratio
+        out[nn(nv + i)] = w[W_A, nn(i)] - F[nn(om + i)] * ratio_rate
     for p in range(nd):
         out[nv + I[I[DRIVE_DOF] + p]] = 0.0
     out[2 * nv] = p_load + p_drive
     out[2 * nv + 1] = p_diss
+    finite = True
+    for i in range(2 * nv + 2):
+        finite &= np.isfinite(out[nn(i)])
+    if finite:
+        return -1
     for i in range(2 * nv + 2):
         if not np.isfinite(out[i]):
             for k in range(nv):
