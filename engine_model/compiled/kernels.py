@@ -184,9 +184,9 @@ def nn(i):
 @njit(cache=True, error_model="numpy", inline="always")
 def spline(F, I, tab, theta):
     """Value and slope of periodic table ``tab`` at ``theta`` (physics.tables)."""
-    n = I[I[TAB_NINT] + tab]
-    ks = I[TAB_KNOTS] + I[I[TAB_KSTART] + tab]
-    cs = I[TAB_COEF] + 4 * I[I[TAB_CSTART] + tab]
+    n = I[nn(I[TAB_NINT] + tab)]
+    ks = I[TAB_KNOTS] + I[nn(I[TAB_KSTART] + tab)]
+    cs = I[TAB_COEF] + 4 * I[nn(I[TAB_CSTART] + tab)]
     return periodic_spline_jit(F, ks, n, F, cs, theta)
 
 
@@ -266,9 +266,9 @@ def element_motion(F, I, o, j, back, t, x, w):
     (joint_motion must have filled W_Q, W_V for the same time and x; o: mesh_fields), and
     the flank's Jacobian row: its CSR index and value offsets and entries start .. stop."""
     if back:
-        ptr, idx, val, offset, drift = o[3], o[4], o[5], F[o[7] + j], F[o[9] + j]
+        ptr, idx, val, offset, drift = o[3], o[4], o[5], F[nn(o[7] + j)], F[nn(o[9] + j)]
     else:
-        ptr, idx, val, offset, drift = o[0], o[1], o[2], F[o[6] + j], F[o[8] + j]
+        ptr, idx, val, offset, drift = o[0], o[1], o[2], F[nn(o[6] + j)], F[nn(o[8] + j)]
     start = I[nn(ptr + j)]
     stop = I[nn(ptr + j + 1)]
     d = 0.0
@@ -280,13 +280,13 @@ def element_motion(F, I, o, j, back, t, x, w):
         rate += w[W_V, i] * g
     d = d + offset + drift * t
     slope = 0.0
-    cam = I[o[10] + j]
+    cam = I[nn(o[10] + j)]
     if cam >= 0:
-        value, s = spline(F, I, I[o[11] + j], w[W_Q, cam] - F[o[12] + j])
-        lift, slope, extra = cam_lift_jit(F[o[13] + j], value, s, w[W_V, cam])
+        value, s = spline(F, I, I[nn(o[11] + j)], w[W_Q, nn(cam)] - F[nn(o[12] + j)])
+        lift, slope, extra = cam_lift_jit(F[nn(o[13] + j)], value, s, w[W_V, nn(cam)])
         d += lift
         rate += extra
-    journal = I[o[14] + j]
+    journal = I[nn(o[14] + j)]
     if journal >= 0:                           # a journal's dry contact: d = e
         jx = I[o[15] + 3 * journal]
         jy = I[o[15] + 3 * journal + 1]
@@ -415,13 +415,13 @@ def rhs(F, I, state, t, x, out, w):
         d, rate, slope, idx, val, start, stop = element_motion(F, I, o, j, s < 0, t_nom, x, w)
         f = 1.0
         f_slope = 0.0
-        kvar = I[okvar + j]
+        kvar = I[nn(okvar + j)]
         if kvar >= 0:
-            f, f_slope = spline(F, I, I[okvar_tab + j], w[W_Q, kvar])
-        k = F[ostiff + j] * f
-        force, spring = contact_force_jit(s, d, rate, k, F[odamp + j], F[ohalf + j],
-                                          I[olaw + j])
-        force = force + backlash_damping_force_jit(s, rate, F[oapart + j])
+            f, f_slope = spline(F, I, I[nn(okvar_tab + j)], w[W_Q, nn(kvar)])
+        k = F[nn(ostiff + j)] * f
+        force, spring = contact_force_jit(s, d, rate, k, F[nn(odamp + j)], F[nn(ohalf + j)],
+                                          I[nn(olaw + j)])
+        force = force + backlash_damping_force_jit(s, rate, F[nn(oapart + j)])
         w[W_F, j] = force
         w[W_FS, j] = spring
         w[W_D, j] = d
@@ -435,14 +435,14 @@ def rhs(F, I, state, t, x, out, w):
         w[W_GQ, nn(i)] = F[nn(og + i)] - w[W_FG, nn(i)]
     ocam = I[CAM_DOF]
     for j in range(nm):
-        cam = I[ocam + j]
+        cam = I[nn(ocam + j)]
         if cam >= 0:
-            w[W_GQ, cam] -= w[W_F, j] * w[W_CS, j]
+            w[W_GQ, nn(cam)] -= w[W_F, j] * w[W_CS, j]
     p_film = journal_forces(F, I, w) if I[NJOURNAL] else 0.0
     for j in range(nm):
-        kvar = I[okvar + j]
+        kvar = I[nn(okvar + j)]
         if kvar >= 0:
-            w[W_GQ, kvar] -= stiffness_variation_force_jit(state[j], w[W_D, j], F[ostiff + j],
+            w[W_GQ, nn(kvar)] -= stiffness_variation_force_jit(state[j], w[W_D, j], F[ostiff + j],
                                                            w[W_KFS, j], F[ohalf + j])
     p_diss = 0.0
     osdof, osk, osc, osp = I[SPRING_DOF], I[SPRING_K], I[SPRING_C], I[SPRING_P]
@@ -458,18 +458,20 @@ def rhs(F, I, state, t, x, out, w):
     p_load = 0.0
     oangle, ophase, okind, otab = I[LOAD_ANGLE_DOF], I[LOAD_PHASE], I[LOAD_KIND], I[LOAD_TAB]
     otorque, oscale, odof = I[LOAD_TORQUE], I[LOAD_SCALE], I[LOAD_DOF]
+    ontab, oharm = I[LOAD_NTAB], I[HARM_PTR]
     for l in range(I[NLOAD]):
-        theta = w[W_Q, I[oangle + l]] - F[ophase + l]
-        kind = I[okind + l]
+        theta = w[W_Q, nn(I[nn(oangle + l)])] - F[nn(ophase + l)]
+        kind = I[nn(okind + l)]
         if kind == 1:
-            value, _, _ = speed_spline(F, I, I[otab + l], I[I[LOAD_NTAB] + l], g, alpha, theta)
+            value, _, _ = speed_spline(F, I, I[nn(otab + l)], I[nn(ontab + l)], g, alpha,
+                                       theta)
         elif kind == 2:
-            value = harmonic_value_jit(F[otorque + l], F, I[HARM], I[I[HARM_PTR] + l],
-                                       I[I[HARM_PTR] + l + 1], theta, t)
+            value = harmonic_value_jit(F[nn(otorque + l)], F, I[HARM], I[nn(oharm + l)],
+                                       I[nn(oharm + l + 1)], theta, t)
         else:
-            value = F[otorque + l]
-        tau = F[oscale + l] * value
-        dof = I[odof + l]
+            value = F[nn(otorque + l)]
+        tau = F[nn(oscale + l)] * value
+        dof = nn(I[nn(odof + l)])
         w[W_GQ, dof] += tau
         p_load += tau * w[W_V, dof]
     # accelerations: a_p from the drive tables, a_f = M_ff^-1 (Q_f - M_fp a_p)

@@ -51,9 +51,12 @@ def periodic_spline_mean(knots: np.ndarray, coefficients: np.ndarray) -> float:
 
 @compiled(inline=True)
 def periodic_spline_jit(knots, ks, n, coef, cs, theta):
-    """periodic_spline_eval and periodic_spline_slope at one angle: (y, dy/dangle)."""
-    k0 = knots[ks]
-    period = knots[ks + n] - k0
+    """periodic_spline_eval and periodic_spline_slope at one angle: (y, dy/dangle). The
+    buffer indices are >= 0 and taken as unsigned (np.uint64): numba then leaves out the
+    wraparound of negative indices."""
+    at0 = np.uint64(ks)
+    k0 = knots[at0]
+    period = knots[at0 + np.uint64(n)] - k0
     u = theta - k0                             # np.mod(u, period), bit for bit:
     if u < 0.0:
         if u >= -period:                       # fmod(u, p) = u, then u + p
@@ -74,10 +77,10 @@ def periodic_spline_jit(knots, ks, n, coef, cs, theta):
     if i < 0:
         i = 0
     walked = 0
-    while i < n - 1 and knots[ks + i + 1] <= at and walked < 4:
+    while i < n - 1 and knots[np.uint64(ks + i + 1)] <= at and walked < 4:
         i += 1
         walked += 1
-    while i > 0 and knots[ks + i] > at and walked < 4:
+    while i > 0 and knots[np.uint64(ks + i)] > at and walked < 4:
         i -= 1
         walked += 1
     if walked == 4:                            # an uneven grid: bisect
@@ -89,12 +92,12 @@ def periodic_spline_jit(knots, ks, n, coef, cs, theta):
             else:
                 lo = mid + 1
         i = min(max(lo - 1, 0), n - 1)
-    dx = at - knots[ks + i]
-    c = cs + 4 * i
+    dx = at - knots[np.uint64(ks + i)]
+    c = np.uint64(cs + 4 * i)
     c0 = coef[c]
-    c1 = coef[c + 1]
-    c2 = coef[c + 2]
-    c3 = coef[c + 3]
+    c1 = coef[c + np.uint64(1)]
+    c2 = coef[c + np.uint64(2)]
+    c3 = coef[c + np.uint64(3)]
     return ((c0 * dx + c1) * dx + c2) * dx + c3, (3 * c0 * dx + 2 * c1) * dx + c2
 
 
