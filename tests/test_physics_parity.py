@@ -152,9 +152,12 @@ def test_periodic_spline(rng, grid):
     ref_y = tables.periodic_spline_eval(table.knots, table.coefficients, theta)
     ref_s = tables.periodic_spline_slope(table.knots, table.coefficients, theta)
     buffer, ks, n, cs = flat(table)
-    got = np.array([tables.periodic_spline_jit(buffer, ks, n, buffer, cs, x) for x in theta])
-    np.testing.assert_array_equal(got[:, 0], ref_y)
-    np.testing.assert_array_equal(got[:, 1], ref_s)
+    rate = n / (table.knots[-1] - table.knots[0])
+    for guess in (rate, 0.7 * rate, 0.0):      # the rate only guesses the interval
+        got = np.array([tables.periodic_spline_jit(buffer, ks, n, buffer, cs, guess, x)
+                        for x in theta])
+        np.testing.assert_array_equal(got[:, 0], ref_y)
+        np.testing.assert_array_equal(got[:, 1], ref_s)
 
 
 def test_hermite_extremes(rng):

@@ -94,7 +94,7 @@ FLOAT_FIELDS = ("q0", "omega", "gravity", "minv_val", "mfp_val", "mp_val", "g_va
                 "margin", "cam_scale", "cam_phase", "spring_k", "spring_c", "spring_p",
                 "load_torque", "load_scale", "load_phase", "harm", "drive_speed",
                 "drive_scale", "tab_knots", "tab_coef", "damping_apart", "journal", "ramp",
-                "speed_grid", "block_f")
+                "speed_grid", "block_f", "tab_rate")
 INT_FIELDS = ("free_dof", "minv_ptr", "minv_idx", "mfp_ptr", "mfp_idx", "mp_ptr", "mp_idx",
               "g_ptr", "g_idx", "gb_ptr", "gb_idx", "law", "switching", "two_sided", "cam_dof",
               "cam_tab", "kvar_dof", "kvar_tab", "spring_dof", "load_dof", "load_angle_dof",
@@ -105,24 +105,25 @@ INT_FIELDS = ("free_dof", "minv_ptr", "minv_idx", "mfp_ptr", "mfp_idx", "mp_ptr"
  DRIFT_BACK, STIFFNESS, DAMPING, HALF) = range(HEADER, HEADER + 15)
 (MARGIN, CAM_SCALE, CAM_PHASE, SPRING_K, SPRING_C, SPRING_P, LOAD_TORQUE, LOAD_SCALE,
  LOAD_PHASE, HARM, DRIVE_SPEED, DRIVE_SCALE, TAB_KNOTS, TAB_COEF, DAMPING_APART,
- JOURNAL, RAMP, SPEED_GRID, BLOCK_F) = range(HEADER + 15, HEADER + 34)
+ JOURNAL, RAMP, SPEED_GRID, BLOCK_F, TAB_RATE) = range(HEADER + 15, HEADER + 35)
 (FREE_DOF, MINV_PTR, MINV_IDX, MFP_PTR, MFP_IDX, MP_PTR, MP_IDX, G_PTR, G_IDX, GB_PTR, GB_IDX,
- LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(HEADER + 34, HEADER + 49)
+ LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(HEADER + 35, HEADER + 50)
 (CAM_TAB, KVAR_DOF, KVAR_TAB, SPRING_DOF, LOAD_DOF, LOAD_ANGLE_DOF, LOAD_KIND, LOAD_TAB,
  HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK,
- JOURNAL_OF, JOURNAL_DOF, DRIVE_NTAB, LOAD_NTAB, BLOCK_I) = range(HEADER + 49, HEADER + 69)
-N_HEADER = HEADER + 69
+ JOURNAL_OF, JOURNAL_DOF, DRIVE_NTAB, LOAD_NTAB, BLOCK_I) = range(HEADER + 50, HEADER + 70)
+N_HEADER = HEADER + 70
 JOURNAL_FLOATS = 5           # at F[journal + 5 i]: clearance, viscosity (0: no film), length,
                              # diameter, eccentricity limit; I[journal_dof + 3 i]: x, y,
                              # rotation; I[journal_of + j]: element j's journal, or -1
 # DRIVE_NTAB, LOAD_NTAB: tables per drive / load: the speed grid's, or 1
+# TAB_RATE: per table its intervals per radian, n / period (the interval search's guess)
 
 # the varying mass blocks (pack.py, physics/planar_block.py): I[block_i:] = nblock, the
 # block pointers (nblock + 1), then per block joint its dof, parent in the block (-1: the
 # base) and drive (-1: free); F[block_f:] = twists (3 per joint), centres of mass (2),
 # masses, polar inertias, then the gravity in each block's plane (2 per block)
 
-assert (BLOCK_F == HEADER + len(FLOAT_FIELDS) - 1
+assert (TAB_RATE == HEADER + len(FLOAT_FIELDS) - 1
         and BLOCK_I == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
 
 # rows of the work array: q, v, generalized force Q, F G, accelerations, then per element
@@ -187,7 +188,7 @@ def spline(F, I, tab, theta):
     n = I[nn(I[TAB_NINT] + tab)]
     ks = I[TAB_KNOTS] + I[nn(I[TAB_KSTART] + tab)]
     cs = I[TAB_COEF] + 4 * I[nn(I[TAB_CSTART] + tab)]
-    return periodic_spline_jit(F, ks, n, F, cs, theta)
+    return periodic_spline_jit(F, ks, n, F, cs, F[nn(I[TAB_RATE] + tab)], theta)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -176,6 +176,8 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
         drive_dof=drive_dof, drive_speed=_f(sys.drive_speed), drive_scale=_f(sys.drive_scale),
         drive_tab=_i(drive_tab),
         tab_nint=tab_nint, tab_kstart=tab_kstart, tab_cstart=tab_cstart, tab_knots=tab_knots,
+        tab_rate=tab_nint / (tab_knots[tab_kstart + tab_nint] - tab_knots[tab_kstart])
+        if len(tab_nint) else np.zeros(0),
         tab_coef=np.ascontiguousarray(tab_coef.T).reshape(-1),
         damping_apart=_f(sys.mesh_damping_in_backlash), drive_flank=_b(sys.mesh_drive_flank),
         journal=_f(np.column_stack([sys.journal_clearance, sys.journal_viscosity,

@@ -50,10 +50,11 @@ def periodic_spline_mean(knots: np.ndarray, coefficients: np.ndarray) -> float:
 
 
 @compiled(inline=True)
-def periodic_spline_jit(knots, ks, n, coef, cs, theta):
-    """periodic_spline_eval and periodic_spline_slope at one angle: (y, dy/dangle). The
-    buffer indices are >= 0 and taken as unsigned (np.uint64): numba then leaves out the
-    wraparound of negative indices."""
+def periodic_spline_jit(knots, ks, n, coef, cs, rate, theta):
+    """periodic_spline_eval and periodic_spline_slope at one angle: (y, dy/dangle). ``rate``
+    = n / period (intervals per radian) only guesses the interval, which the search then
+    finds exactly, so it needs no exact value. The buffer indices are >= 0 and taken as
+    unsigned (np.uint64): numba then leaves out the wraparound of negative indices."""
     at0 = np.uint64(ks)
     k0 = knots[at0]
     period = knots[at0 + np.uint64(n)] - k0
@@ -71,7 +72,7 @@ def periodic_spline_jit(knots, ks, n, coef, cs, theta):
     at = k0 + u
     # bisect_right(knots, at) - 1 clipped to [0, n - 1]: guessed from the mean spacing
     # (tables are mostly even grids), then walked to
-    i = int(u * n / period)
+    i = int(u * rate)
     if i > n - 1:
         i = n - 1
     if i < 0:
