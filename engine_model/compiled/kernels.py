@@ -489,9 +489,9 @@ def rhs(F, I, state, t, x, out, w):
         optr, oidx, oval = I[MFP_PTR], I[MFP_IDX], I[MFP_VAL]
         for r in range(nf):
             acc = 0.0
-            for k in range(I[optr + r], I[optr + r + 1]):
-                acc += w[W_AP, I[oidx + k]] * F[oval + k]
-            w[W_RF, r] = w[W_GQ, I[ofree + r]] - acc
+            for k in range(I[nn(optr + r)], I[nn(optr + r + 1)]):
+                acc += w[W_AP, nn(I[nn(oidx + k)])] * F[nn(oval + k)]
+            w[W_RF, nn(r)] = w[W_GQ, nn(I[nn(ofree + r)])] - acc
     else:
         for r in range(nf):
             w[W_RF, nn(r)] = w[W_GQ, nn(I[nn(ofree + r)])]
@@ -507,8 +507,8 @@ def rhs(F, I, state, t, x, out, w):
     optr, oidx, oval = I[MP_PTR], I[MP_IDX], I[MP_VAL]
     for p in range(nd):
         acc = 0.0
-        for k in range(I[optr + p], I[optr + p + 1]):
-            acc += w[W_A, I[oidx + k]] * F[oval + k]
+        for k in range(I[nn(optr + p)], I[nn(optr + p + 1)]):
+            acc += w[W_A, nn(I[nn(oidx + k)])] * F[nn(oval + k)]
         dof = I[I[DRIVE_DOF] + p]
         p_drive += (acc - w[W_GQ, dof]) * w[W_V, dof]
     om = I[OMEGA]
