@@ -99,7 +99,7 @@ FLOAT_FIELDS = ("q0", "omega", "gravity", "minv_val", "mfp_val", "mp_val", "g_va
                 "margin", "cam_scale", "cam_phase", "spring_k", "spring_c", "spring_p",
                 "load_torque", "load_scale", "load_phase", "harm", "drive_speed",
                 "drive_scale", "tab_knots", "tab_coef", "damping_apart", "journal", "ramp",
-                "speed_grid", "block_f")
+                "speed_grid", "block_f", "tab_rate")
 INT_FIELDS = ("free_dof", "minv_ptr", "minv_idx", "mfp_ptr", "mfp_idx", "mp_ptr", "mp_idx",
               "g_ptr", "g_idx", "gb_ptr", "gb_idx", "law", "switching", "two_sided", "cam_dof",
               "cam_tab", "kvar_dof", "kvar_tab", "spring_dof", "load_dof", "load_angle_dof",
@@ -110,31 +110,33 @@ INT_FIELDS = ("free_dof", "minv_ptr", "minv_idx", "mfp_ptr", "mfp_idx", "mp_ptr"
  DRIFT_BACK, STIFFNESS, DAMPING, HALF) = range(HEADER, HEADER + 15)
 (MARGIN, CAM_SCALE, CAM_PHASE, SPRING_K, SPRING_C, SPRING_P, LOAD_TORQUE, LOAD_SCALE,
  LOAD_PHASE, HARM, DRIVE_SPEED, DRIVE_SCALE, TAB_KNOTS, TAB_COEF, DAMPING_APART,
- JOURNAL, RAMP, SPEED_GRID, BLOCK_F) = range(HEADER + 15, HEADER + 34)
+ JOURNAL, RAMP, SPEED_GRID, BLOCK_F, TAB_RATE) = range(HEADER + 15, HEADER + 35)
 (FREE_DOF, MINV_PTR, MINV_IDX, MFP_PTR, MFP_IDX, MP_PTR, MP_IDX, G_PTR, G_IDX, GB_PTR, GB_IDX,
- LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(HEADER + 34, HEADER + 49)
+ LAW, SWITCHING, TWO_SIDED, CAM_DOF) = range(HEADER + 35, HEADER + 50)
 (CAM_TAB, KVAR_DOF, KVAR_TAB, SPRING_DOF, LOAD_DOF, LOAD_ANGLE_DOF, LOAD_KIND, LOAD_TAB,
  HARM_PTR, DRIVE_DOF, DRIVE_TAB, TAB_NINT, TAB_KSTART, TAB_CSTART, DRIVE_FLANK,
- JOURNAL_OF, JOURNAL_DOF, DRIVE_NTAB, LOAD_NTAB, BLOCK_I) = range(HEADER + 49, HEADER + 69)
-N_HEADER = HEADER + 69
+ JOURNAL_OF, JOURNAL_DOF, DRIVE_NTAB, LOAD_NTAB, BLOCK_I) = range(HEADER + 50, HEADER + 70)
+N_HEADER = HEADER + 70
 JOURNAL_FLOATS = 5           # at F[journal + 5 i]: clearance, viscosity (0: no film), length,
                              # diameter, eccentricity limit; I[journal_dof + 3 i]: x, y,
                              # rotation; I[journal_of + j]: element j's journal, or -1
 # DRIVE_NTAB, LOAD_NTAB: tables per drive / load: the speed grid's, or 1
+# TAB_RATE: per table its intervals per radian, n / period (the interval search's guess)
 
 # the varying mass blocks (pack.py, physics/planar_block.py): I[block_i:] = nblock, the
 # block pointers (nblock + 1), then per block joint its dof, parent in the block (-1: the
 # base) and drive (-1: free); F[block_f:] = twists (3 per joint), centres of mass (2),
 # masses, polar inertias, then the gravity in each block's plane (2 per block)
 
-assert (BLOCK_F == HEADER + len(FLOAT_FIELDS) - 1
+assert (TAB_RATE == HEADER + len(FLOAT_FIELDS) - 1
         and BLOCK_I == HEADER + len(FLOAT_FIELDS) + len(INT_FIELDS) - 1 == N_HEADER - 1)
 
 # rows of the work array: q, v, generalized force Q, F G, accelerations, then per element
 # force, spring force, deflection, rate, cam slope, stiffness-factor slope; drive
-# accelerations; Q_f - M_fp a_p
-W_Q, W_V, W_GQ, W_FG, W_A, W_F, W_FS, W_D, W_R, W_CS, W_KFS, W_AP, W_RF = range(13)
-N_WORK = 13
+# accelerations; Q_f - M_fp a_p; per drive its table's value, slope and dvalue/dalpha
+(W_Q, W_V, W_GQ, W_FG, W_A, W_F, W_FS, W_D, W_R, W_CS, W_KFS, W_AP, W_RF, W_DT, W_DS,
+ W_DN) = range(16)
+N_WORK = 16
 
 
 @njit(cache=True, error_model="numpy")
@@ -177,14 +179,21 @@ def touch(owners):
     return len(owners)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def nn(i):
+    """Index i (>= 0) as unsigned: numba then leaves out the wraparound of negative indices
+    (three instructions per access) in the right-hand side's loops."""
+    return np.uint64(i)
+
+
 # --- tables ----------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def spline(F, I, tab, theta):
     """Value and slope of periodic table ``tab`` at ``theta`` (physics.tables)."""
-    n = I[I[TAB_NINT] + tab]
-    ks = I[TAB_KNOTS] + I[I[TAB_KSTART] + tab]
-    cs = I[TAB_COEF] + 4 * I[I[TAB_CSTART] + tab]
-    return periodic_spline_jit(F, ks, n, F, cs, theta)
+    n = I[nn(I[TAB_NINT] + tab)]
+    ks = I[TAB_KNOTS] + I[nn(I[TAB_KSTART] + tab)]
+    cs = I[TAB_COEF] + 4 * I[nn(I[TAB_CSTART] + tab)]
+    return periodic_spline_jit(F, ks, n, F, cs, F[nn(I[TAB_RATE] + tab)], theta)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -212,29 +221,30 @@ def clock(F, I, t):
 # --- kinematics and the right-hand side -------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def joint_motion(F, I, t, x, w):
-    """q and v of every joint into the work rows W_Q, W_V (drives follow their tables);
-    returns the nominal time tau (t but in a run-up)."""
+    """q and v of every joint into the work rows W_Q, W_V (drives follow their tables), and
+    each drive's table value, slope in angle and dvalue/dalpha at its angle into W_DT,
+    W_DS, W_DN (for its acceleration in rhs); returns the clock at t (`clock`)."""
     nv = I[NV]
     oq0 = I[Q0]
     om = I[OMEGA]
     tau, r, rate, g, alpha, alpha_rate = clock(F, I, t)
     for i in range(nv):
-        w[W_Q, i] = F[oq0 + i] + F[om + i] * tau + x[i]
-        w[W_V, i] = F[om + i] * r + x[nv + i]
+        w[W_Q, nn(i)] = F[nn(oq0 + i)] + F[nn(om + i)] * tau + x[nn(i)]
+        w[W_V, nn(i)] = F[nn(om + i)] * r + x[nn(nv + i)]
+    odof, otab, ontab = I[DRIVE_DOF], I[DRIVE_TAB], I[DRIVE_NTAB]
+    ospeed, oscale = I[DRIVE_SPEED], I[DRIVE_SCALE]
     for p in range(I[NDRIVE]):
-        dof = I[I[DRIVE_DOF] + p]
-        value = 0.0
-        tab = I[I[DRIVE_TAB] + p]
+        dof = I[odof + p]
+        value, slope, step = 0.0, 0.0, 0.0
+        tab = I[otab + p]
         if tab >= 0:
-            ntab = I[I[DRIVE_NTAB] + p]
-            if ntab > 1:
-                value, _, _ = speed_spline(F, I, tab, ntab, g, alpha, w[W_Q, dof])
-            else:
-                value, _ = spline(F, I, tab, w[W_Q, dof])
-        speed, _ = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, 0.0,
-                                    r, 0.0, 0.0)
+            value, slope, step = speed_spline(F, I, tab, I[ontab + p], g, alpha, w[W_Q, dof])
+        speed, _ = drive_motion_jit(F[ospeed + p], F[oscale + p], value, 0.0, r, 0.0, 0.0)
         w[W_V, dof] = speed
-    return tau
+        w[W_DT, p] = value
+        w[W_DS, p] = slope
+        w[W_DN, p] = step
+    return tau, r, rate, g, alpha, alpha_rate
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -248,44 +258,60 @@ def flank_row(F, I, j, back):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def element_motion(F, I, j, back, t, x, w):
+def mesh_fields(I):
+    """The field offsets element_motion reads, read once per pass over the elements (a
+    store into w may alias I for the compiler, which then reloads them per element)."""
+    return (I[G_PTR], I[G_IDX], I[G_VAL], I[GB_PTR], I[GB_IDX], I[GB_VAL], I[OFFSET],
+            I[OFFSET_BACK], I[DRIFT], I[DRIFT_BACK], I[CAM_DOF], I[CAM_TAB], I[CAM_PHASE],
+            I[CAM_SCALE], I[JOURNAL_OF], I[JOURNAL_DOF])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def element_motion(F, I, o, j, back, t, x, w):
     """Deflection, rate and cam slope of contact element j on one flank at nominal time t
-    (joint_motion must have filled W_Q, W_V for the same time and x)."""
-    ptr, idx, val, offset, drift = flank_row(F, I, j, back)
+    (joint_motion must have filled W_Q, W_V for the same time and x; o: mesh_fields), and
+    the flank's Jacobian row: its CSR index and value offsets and entries start .. stop."""
+    if back:
+        ptr, idx, val, offset, drift = o[3], o[4], o[5], F[nn(o[7] + j)], F[nn(o[9] + j)]
+    else:
+        ptr, idx, val, offset, drift = o[0], o[1], o[2], F[nn(o[6] + j)], F[nn(o[8] + j)]
+    start = I[nn(ptr + j)]
+    stop = I[nn(ptr + j + 1)]
     d = 0.0
     rate = 0.0
-    for k in range(I[ptr + j], I[ptr + j + 1]):
-        i = I[idx + k]
-        g = F[val + k]
+    for k in range(start, stop):
+        i = nn(I[nn(idx + k)])
+        g = F[nn(val + k)]
         d += x[i] * g
         rate += w[W_V, i] * g
     d = d + offset + drift * t
     slope = 0.0
-    cam = I[I[CAM_DOF] + j]
+    cam = I[nn(o[10] + j)]
     if cam >= 0:
-        value, s = spline(F, I, I[I[CAM_TAB] + j], w[W_Q, cam] - F[I[CAM_PHASE] + j])
-        lift, slope, extra = cam_lift_jit(F[I[CAM_SCALE] + j], value, s, w[W_V, cam])
+        value, s = spline(F, I, I[nn(o[11] + j)], w[W_Q, nn(cam)] - F[nn(o[12] + j)])
+        lift, slope, extra = cam_lift_jit(F[nn(o[13] + j)], value, s, w[W_V, nn(cam)])
         d += lift
         rate += extra
-    journal = I[I[JOURNAL_OF] + j]
+    journal = I[nn(o[14] + j)]
     if journal >= 0:                           # a journal's dry contact: d = e
-        jx = I[I[JOURNAL_DOF] + 3 * journal]
-        jy = I[I[JOURNAL_DOF] + 3 * journal + 1]
+        jx = I[o[15] + 3 * journal]
+        jy = I[o[15] + 3 * journal + 1]
         e, e_rate, _, _ = journal_deflection_jit(w[W_Q, jx], w[W_Q, jy], w[W_V, jx],
                                                  w[W_V, jy])
         d += e
         rate += e_rate
-    return d, rate, slope
+    return d, rate, slope, idx, val, start, stop
 
 
 @njit(cache=True, error_model="numpy")
 def kinematics(F, I, t, x, w, out):
     """out[0] d, out[1] d_back, out[2] rate, out[3] rate_back of every element (rhs.py
     `kinematics`)."""
-    tau = joint_motion(F, I, t, x, w)
+    tau = joint_motion(F, I, t, x, w)[0]
+    o = mesh_fields(I)
     for j in range(I[NMESH]):
         for flank in range(2):                 # 0 drive, 1 back
-            d, r, _ = element_motion(F, I, j, flank == 1, tau, x, w)
+            d, r, _, _, _, _, _ = element_motion(F, I, o, j, flank == 1, tau, x, w)
             out[flank, j] = d
             out[2 + flank, j] = r
 
@@ -395,9 +421,12 @@ def rhs(F, I, state, t, x, out, w):
     non-finite generalized force, else the first non-finite entry of f."""
     nv = I[NV]
     nm = I[NMESH]
-    t_nom = joint_motion(F, I, t, x, w)
-    _, ratio, ratio_rate, g, alpha, alpha_rate = clock(F, I, t)
-    # element forces (field offsets read once: stores into w may alias I for the compiler)
+    t_nom, ratio, ratio_rate, g, alpha, alpha_rate = joint_motion(F, I, t, x, w)
+    # element forces, and Q's share F G_active scattered in the same pass (field offsets
+    # read once: stores into w may alias I for the compiler)
+    for i in range(nv):
+        w[W_FG, nn(i)] = 0.0
+    o = mesh_fields(I)
     ohalf = I[HALF]
     ostiff = I[STIFFNESS]
     odamp = I[DAMPING]
@@ -407,87 +436,74 @@ def rhs(F, I, state, t, x, out, w):
     oapart = I[DAMPING_APART]
     for j in range(nm):
         s = state[j]
-        d, rate, slope = element_motion(F, I, j, s < 0, t_nom, x, w)
+        d, rate, slope, idx, val, start, stop = element_motion(F, I, o, j, s < 0, t_nom, x, w)
         f = 1.0
         f_slope = 0.0
-        kvar = I[okvar + j]
+        kvar = I[nn(okvar + j)]
         if kvar >= 0:
-            f, f_slope = spline(F, I, I[okvar_tab + j], w[W_Q, kvar])
-        k = F[ostiff + j] * f
-        force, spring = contact_force_jit(s, d, rate, k, F[odamp + j], F[ohalf + j],
-                                          I[olaw + j])
-        w[W_F, j] = force + backlash_damping_force_jit(s, rate, F[oapart + j])
+            f, f_slope = spline(F, I, I[nn(okvar_tab + j)], w[W_Q, nn(kvar)])
+        k = F[nn(ostiff + j)] * f
+        force, spring = contact_force_jit(s, d, rate, k, F[nn(odamp + j)], F[nn(ohalf + j)],
+                                          I[nn(olaw + j)])
+        force = force + backlash_damping_force_jit(s, rate, F[nn(oapart + j)])
+        w[W_F, j] = force
         w[W_FS, j] = spring
         w[W_D, j] = d
         w[W_R, j] = rate
         w[W_CS, j] = slope
         w[W_KFS, j] = f_slope
-    # generalized forces: Q = gravity - F G_active
-    for i in range(nv):
-        w[W_FG, i] = 0.0
-    gd_ptr, gd_idx, gd_val = I[G_PTR], I[G_IDX], I[G_VAL]
-    gb_ptr, gb_idx, gb_val = I[GB_PTR], I[GB_IDX], I[GB_VAL]
-    for j in range(nm):
-        if state[j] < 0:
-            ptr, idx, val = gb_ptr, gb_idx, gb_val
-        else:
-            ptr, idx, val = gd_ptr, gd_idx, gd_val
-        force = w[W_F, j]
-        for k in range(I[ptr + j], I[ptr + j + 1]):
-            w[W_FG, I[idx + k]] += force * F[val + k]
+        for e in range(start, stop):
+            w[W_FG, nn(I[nn(idx + e)])] += force * F[nn(val + e)]
     og = I[GRAVITY]
     for i in range(nv):
-        w[W_GQ, i] = F[og + i] - w[W_FG, i]
+        w[W_GQ, nn(i)] = F[nn(og + i)] - w[W_FG, nn(i)]
     ocam = I[CAM_DOF]
     for j in range(nm):
-        cam = I[ocam + j]
+        cam = I[nn(ocam + j)]
         if cam >= 0:
-            w[W_GQ, cam] -= w[W_F, j] * w[W_CS, j]
-    p_film = journal_forces(F, I, w)
+            w[W_GQ, nn(cam)] -= w[W_F, j] * w[W_CS, j]
+    p_film = journal_forces(F, I, w) if I[NJOURNAL] else 0.0
     for j in range(nm):
-        kvar = I[okvar + j]
+        kvar = I[nn(okvar + j)]
         if kvar >= 0:
-            w[W_GQ, kvar] -= stiffness_variation_force_jit(state[j], w[W_D, j], F[ostiff + j],
+            w[W_GQ, nn(kvar)] -= stiffness_variation_force_jit(state[j], w[W_D, j], F[ostiff + j],
                                                            w[W_KFS, j], F[ohalf + j])
     p_diss = 0.0
     osdof, osk, osc, osp = I[SPRING_DOF], I[SPRING_K], I[SPRING_C], I[SPRING_P]
     for i in range(I[NSPRING]):
-        dof = I[osdof + i]
+        dof = nn(I[nn(osdof + i)])
         vb = w[W_V, dof]
-        c = F[osc + i]
-        w[W_GQ, dof] -= (F[osp + i] + F[osk + i] * w[W_Q, dof] + c * vb)
+        c = F[nn(osc + i)]
+        w[W_GQ, dof] -= (F[nn(osp + i)] + F[nn(osk + i)] * w[W_Q, dof] + c * vb)
         p_diss += c * vb * vb
     for j in range(nm):
-        p_diss += contact_dissipated_power_jit(w[W_F, j], w[W_FS, j], w[W_R, j])
+        p_diss += contact_dissipated_power_jit(w[W_F, nn(j)], w[W_FS, nn(j)], w[W_R, nn(j)])
     p_diss += p_film
     p_load = 0.0
     oangle, ophase, okind, otab = I[LOAD_ANGLE_DOF], I[LOAD_PHASE], I[LOAD_KIND], I[LOAD_TAB]
     otorque, oscale, odof = I[LOAD_TORQUE], I[LOAD_SCALE], I[LOAD_DOF]
+    ontab, oharm = I[LOAD_NTAB], I[HARM_PTR]
     for l in range(I[NLOAD]):
-        theta = w[W_Q, I[oangle + l]] - F[ophase + l]
-        kind = I[okind + l]
+        theta = w[W_Q, nn(I[nn(oangle + l)])] - F[nn(ophase + l)]
+        kind = I[nn(okind + l)]
         if kind == 1:
-            value, _, _ = speed_spline(F, I, I[otab + l], I[I[LOAD_NTAB] + l], g, alpha, theta)
+            value, _, _ = speed_spline(F, I, I[nn(otab + l)], I[nn(ontab + l)], g, alpha,
+                                       theta)
         elif kind == 2:
-            value = harmonic_value_jit(F[otorque + l], F, I[HARM], I[I[HARM_PTR] + l],
-                                       I[I[HARM_PTR] + l + 1], theta, t)
+            value = harmonic_value_jit(F[nn(otorque + l)], F, I[HARM], I[nn(oharm + l)],
+                                       I[nn(oharm + l + 1)], theta, t)
         else:
-            value = F[otorque + l]
-        tau = F[oscale + l] * value
-        dof = I[odof + l]
+            value = F[nn(otorque + l)]
+        tau = F[nn(oscale + l)] * value
+        dof = nn(I[nn(odof + l)])
         w[W_GQ, dof] += tau
         p_load += tau * w[W_V, dof]
     # accelerations: a_p from the drive tables, a_f = M_ff^-1 (Q_f - M_fp a_p)
     nd = I[NDRIVE]
     for p in range(nd):
         dof = I[I[DRIVE_DOF] + p]
-        value, s, step = 0.0, 0.0, 0.0
-        tab = I[I[DRIVE_TAB] + p]
-        if tab >= 0:
-            value, s, step = speed_spline(F, I, tab, I[I[DRIVE_NTAB] + p], g, alpha,
-                                          w[W_Q, dof])
-        _, a_p = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], value, s,
-                                  ratio, ratio_rate, step * alpha_rate)
+        _, a_p = drive_motion_jit(F[I[DRIVE_SPEED] + p], F[I[DRIVE_SCALE] + p], w[W_DT, p],
+                                  w[W_DS, p], ratio, ratio_rate, w[W_DN, p] * alpha_rate)
         w[W_AP, p] = a_p
         w[W_A, dof] = a_p
     nf = I[NFREE]
@@ -496,34 +512,41 @@ def rhs(F, I, state, t, x, out, w):
         optr, oidx, oval = I[MFP_PTR], I[MFP_IDX], I[MFP_VAL]
         for r in range(nf):
             acc = 0.0
-            for k in range(I[optr + r], I[optr + r + 1]):
-                acc += w[W_AP, I[oidx + k]] * F[oval + k]
-            w[W_RF, r] = w[W_GQ, I[ofree + r]] - acc
+            for k in range(I[nn(optr + r)], I[nn(optr + r + 1)]):
+                acc += w[W_AP, nn(I[nn(oidx + k)])] * F[nn(oval + k)]
+            w[W_RF, nn(r)] = w[W_GQ, nn(I[nn(ofree + r)])] - acc
     else:
         for r in range(nf):
-            w[W_RF, r] = w[W_GQ, I[ofree + r]]
+            w[W_RF, nn(r)] = w[W_GQ, nn(I[nn(ofree + r)])]
     optr, oidx, oval = I[MINV_PTR], I[MINV_IDX], I[MINV_VAL]
     for r in range(nf):
         acc = 0.0
-        for k in range(I[optr + r], I[optr + r + 1]):
-            acc += w[W_RF, I[oidx + k]] * F[oval + k]
-        w[W_A, I[ofree + r]] = acc
-    p_drive = mass_blocks(F, I, w)        # the varying blocks' a, their drives' M_p a v_p
+        for k in range(I[nn(optr + r)], I[nn(optr + r + 1)]):
+            acc += w[W_RF, nn(I[nn(oidx + k)])] * F[nn(oval + k)]
+        w[W_A, nn(I[nn(ofree + r)])] = acc
+    p_drive = 0.0                         # the varying blocks' a, their drives' M_p a v_p
+    if I[I[BLOCK_I]]:
+        p_drive = mass_blocks(F, I, w)
     optr, oidx, oval = I[MP_PTR], I[MP_IDX], I[MP_VAL]
     for p in range(nd):
         acc = 0.0
-        for k in range(I[optr + p], I[optr + p + 1]):
-            acc += w[W_A, I[oidx + k]] * F[oval + k]
+        for k in range(I[nn(optr + p)], I[nn(optr + p + 1)]):
+            acc += w[W_A, nn(I[nn(oidx + k)])] * F[nn(oval + k)]
         dof = I[I[DRIVE_DOF] + p]
         p_drive += (acc - w[W_GQ, dof]) * w[W_V, dof]
     om = I[OMEGA]
     for i in range(nv):
-        out[i] = w[W_V, i] - F[om + i] * ratio
-        out[nv + i] = w[W_A, i] - F[om + i] * ratio_rate
+        out[nn(i)] = w[W_V, nn(i)] - F[nn(om + i)] * ratio
+        out[nn(nv + i)] = w[W_A, nn(i)] - F[nn(om + i)] * ratio_rate
     for p in range(nd):
         out[nv + I[I[DRIVE_DOF] + p]] = 0.0
     out[2 * nv] = p_load + p_drive
     out[2 * nv + 1] = p_diss
+    finite = True
+    for i in range(2 * nv + 2):
+        finite &= np.isfinite(out[nn(i)])
+    if finite:
+        return -1
     for i in range(2 * nv + 2):
         if not np.isfinite(out[i]):
             for k in range(nv):
