@@ -172,7 +172,9 @@ def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
         model, sys_, trim(traj, window[0])))
     run.meta["window"] = list(window)
     if metrics:
-        out["metrics"], _ = best_of(repeat, case_metrics, run, {}, window, cycles)
+        from .rattle import ARCT_DEFAULT, F_MIN_DEFAULT, V_MIN_DEFAULT
+        settings = dict(arct=ARCT_DEFAULT, v_min=V_MIN_DEFAULT, f_min=F_MIN_DEFAULT)
+        out["metrics"], _ = best_of(repeat, case_metrics, run, settings, window, cycles)
     with tempfile.TemporaryDirectory(prefix="engine-model-bench-") as tmp:
         target = Path(tmp) / "case.h5"
         out["write_hdf5"], _ = best_of(repeat, save_run, run, target)
