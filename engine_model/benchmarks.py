@@ -141,9 +141,11 @@ def floor(model, t_end: float, per_period: float, t_rhs: float, changes: int = 0
 
 
 def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
-                 repeat: int = 3, load: str | None = "fip", metrics: bool = True) -> dict:
+                 repeat: int = 3, load: str | None = "fip", metrics: bool = True,
+                 keep: str = "decimated") -> dict:
     """One study-like case, stage by stage, best of ``repeat`` per stage (s), with the
-    integrator's work tally (stats["work"]) and the case file's size (bytes)."""
+    integrator's work tally (stats["work"]) and the case file's size (bytes; ``keep`` as a
+    sweep's case file keeps its samples)."""
     from .compiled import integrate_compiled
     from .integrate import SolverSettings
     from .loader import load_model
@@ -174,10 +176,14 @@ def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
     if metrics:
         from .rattle import ARCT_DEFAULT, F_MIN_DEFAULT, V_MIN_DEFAULT
         settings = dict(arct=ARCT_DEFAULT, v_min=V_MIN_DEFAULT, f_min=F_MIN_DEFAULT)
-        out["metrics"], _ = best_of(repeat, case_metrics, run, settings, window, cycles)
+        out["metrics"], (table, _) = best_of(repeat, case_metrics, run, settings, window,
+                                             cycles, with_table=True)
+    else:
+        table = None
     with tempfile.TemporaryDirectory(prefix="engine-model-bench-") as tmp:
-        target = Path(tmp) / "case.h5"
-        out["write_hdf5"], _ = best_of(repeat, save_run, run, target)
+        target = Path(tmp) / "case.h5"     # as a sweep's case file: decimated, impact table
+        out["write_hdf5"], _ = best_of(repeat, save_run, run, target, keep=keep,
+                                       impacts=table)
         size = target.stat().st_size
     return dict(seconds=out, t_end=t_end, samples=len(run.t), file_bytes=size,
                 stats={k: traj.stats[k] for k in ("nsteps", "nfev", "segments",

@@ -14,6 +14,7 @@ def test_the_case_profile_runs_every_stage_of_a_study_case():
     assert set(prof["seconds"]) == {"load_model", "build_system", "pack", "integrate",
                                     "trim_assemble", "metrics", "write_hdf5"}
     assert all(s > 0 for s in prof["seconds"].values())
+    assert prof["file_bytes"] <= 1_000_000          # issue 18: a case file by default
     model = em.load_model(URDF / "timing_train_i6.urdf", speed_rpm=2000)
     model.load("fip")
     run = em.simulate(model, prof["t_end"])
