@@ -172,6 +172,25 @@ def test_hermite_extremes(rng):
     assert np.any((ref[:, 2] > 0) & (ref[:, 2] < 1))   # interior extrema exercised
 
 
+def test_hermite_reach(rng):
+    """The cubic's max and min on (0, h]: numpy and the twin bit for bit; never beyond the
+    extremes on [0, h] (hermite_extremes), and equal to them where the start is not the
+    extreme."""
+    d0, d1 = rng.normal(0, 1e-4, N), rng.normal(0, 1e-4, N)
+    r0, r1 = rng.normal(0, 0.5, N), rng.normal(0, 0.5, N)
+    h = rng.uniform(1e-7, 1e-4, N)
+    r0[::9] = r1[::9] = 0.0
+    d1[::9] = d0[::9]
+    ref = np.array(tables.hermite_reach(d0, d1, r0, r1, h)).T
+    got = np.array([tables.hermite_reach_jit(*a) for a in zip(d0, d1, r0, r1, h)])
+    np.testing.assert_array_equal(got, ref)
+    closed = np.array(tables.hermite_extremes(d0, d1, r0, r1, h)).T
+    assert np.all(ref[:, 0] <= closed[:, 0]) and np.all(ref[:, 1] >= closed[:, 1])
+    start_not_max = closed[:, 0] > d0
+    np.testing.assert_array_equal(ref[start_not_max, 0], closed[start_not_max, 0])
+    assert np.any(ref[:, 0] < closed[:, 0])        # a start that was the max is left out
+
+
 def test_hermite_gap_and_graze_margin(rng):
     d0, d1 = rng.normal(0, 1e-4, N), rng.normal(0, 1e-4, N)
     r0, r1 = rng.normal(0, 0.5, N), rng.normal(0, 0.5, N)

@@ -48,6 +48,7 @@ from ..physics.planar_block import block_solve_jit, planar_block_jit
 from ..physics.tables import graze_margin_jit as graze_margin
 from ..physics.tables import hermite_extremes_jit as hermite_extremes
 from ..physics.tables import hermite_gap_jit as hermite_gap
+from ..physics.tables import hermite_reach_jit as hermite_reach
 from ..physics.tables import periodic_spline_jit
 
 PHYSICS_SOURCES = Path(__file__).resolve().parents[1] / "physics"
@@ -1196,8 +1197,13 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
                                                   kin[prev, 2, j], kin[cur, 2, j], h)
             hib, lob, s_hib, s_lob = hermite_extremes(kin[prev, 1, j], kin[cur, 1, j],
                                                       kin[prev, 3, j], kin[cur, 3, j], h)
-            a1, a2 = guard_pair(F, I, j, s, hi, hib, hyst)
-            b1, b2 = guard_pair(F, I, j, s, lo, lob, hyst)
+            # the guards' reach on (t_old, t]: the start is the step before's end
+            rhi, rlo = hermite_reach(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
+                                     kin[cur, 2, j], h)
+            rhib, rlob = hermite_reach(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
+                                       kin[cur, 3, j], h)
+            a1, a2 = guard_pair(F, I, j, s, rhi, rhib, hyst)
+            b1, b2 = guard_pair(F, I, j, s, rlo, rlob, hyst)
             e1 = max(a1, a2)
             e2 = max(b1, b2)
             gap = max(hermite_gap(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],

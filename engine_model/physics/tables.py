@@ -166,6 +166,49 @@ def hermite_gap_jit(d0, d1, r0, r1, a0, a1, h):
     return max(abs(curve0), abs(curve1)) / 32
 
 
+def hermite_reach(d0, d1, r0, r1, h):
+    """Max and min (m) of the same cubic on (0, h]: the end and the interior extrema, not
+    the start (the end of the step before, whose guards were checked there); the values
+    the graze check compares with the guards (hermite_extremes gives its sample points)."""
+    a = 2 * d0 + h * r0 - 2 * d1 + h * r1
+    b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
+    c = h * r0
+    hi = lo = d1 + 0.0 * d0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
+        for sign in (1.0, -1.0):
+            s = np.where(np.abs(a) > 1e-300, (-b + sign * disc) / (3 * a),
+                         np.where(np.abs(b) > 1e-300, -c / (2 * b), 0.5))
+            inside = (s > 0) & (s < 1)
+            s = np.where(inside, s, 0.5)
+            p = np.where(inside, ((a * s + b) * s + c) * s + d0, d1)
+            hi, lo = np.maximum(hi, p), np.minimum(lo, p)
+    return hi, lo
+
+
+@compiled()
+def hermite_reach_jit(d0, d1, r0, r1, h):
+    """hermite_reach for one element: (hi, lo)."""
+    a = 2 * d0 + h * r0 - 2 * d1 + h * r1
+    b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
+    c = h * r0
+    hi = d1
+    lo = d1
+    disc = np.sqrt(max(b * b - 3 * a * c, 0.0))
+    for sign in (1.0, -1.0):
+        if abs(a) > 1e-300:
+            s = (-b + sign * disc) / (3 * a)
+        elif abs(b) > 1e-300:
+            s = -c / (2 * b)
+        else:
+            s = 0.5
+        if s > 0 and s < 1:
+            p = ((a * s + b) * s + c) * s + d0
+            hi = max(hi, p)
+            lo = min(lo, p)
+    return hi, lo
+
+
 @compiled()
 def hermite_extremes_jit(d0, d1, r0, r1, h):
     """hermite_extremes for one element: (hi, lo, s_hi, s_lo)."""
