@@ -35,7 +35,7 @@ from scipy import integrate as _ivp
 from scipy.optimize import approx_fprime, brentq
 
 from .physics.contact import contact_state, guards
-from .physics.tables import graze_margin, hermite_extremes, hermite_gap, hermite_reach
+from .physics.tables import graze_margin, hermite_extremes, hermite_gap
 from .rhs import NonFiniteDerivative, RightHandSide, element_accelerations, kinematics
 from .system import System
 
@@ -291,12 +291,11 @@ def integrate(sys: System, t_start: float, t_end: float, settings: SolverSetting
             gap = np.maximum(hermite_gap(k_old.d, k.d, k_old.rate, k.rate, acc_old[0], acc[0], h),
                              hermite_gap(k_old.d_back, k.d_back, k_old.rate_back, k.rate_back,
                                          acc_old[1], acc[1], h))
-            hi, lo, s_hi, s_lo = hermite_extremes(k_old.d, k.d, k_old.rate, k.rate, h)
-            hib, lob, s_hib, s_lob = hermite_extremes(k_old.d_back, k.d_back, k_old.rate_back,
-                                                      k.rate_back, h)
-            # the guards' reach on (t_old, t_new]: the start is the step before's end
-            hi, lo = hermite_reach(k_old.d, k.d, k_old.rate, k.rate, h)
-            hib, lob = hermite_reach(k_old.d_back, k.d_back, k_old.rate_back, k.rate_back, h)
+            # the guards are compared with the cubic's reach on (t_old, t_new]: the start
+            # is the step before's end; the event search samples at its extremes
+            _, _, s_hi, s_lo, hi, lo = hermite_extremes(k_old.d, k.d, k_old.rate, k.rate, h)
+            _, _, s_hib, s_lob, hib, lob = hermite_extremes(k_old.d_back, k.d_back,
+                                                            k_old.rate_back, k.rate_back, h)
             e1 = np.maximum(*guards(rhs.state, hi, hib, half, h_hyst, switching, two,
                                     drive_flank))
             e2 = np.maximum(*guards(rhs.state, lo, lob, half, h_hyst, switching, two,

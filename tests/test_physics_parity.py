@@ -173,22 +173,20 @@ def test_hermite_extremes(rng):
 
 
 def test_hermite_reach(rng):
-    """The cubic's max and min on (0, h]: numpy and the twin bit for bit; never beyond the
-    extremes on [0, h] (hermite_extremes), and equal to them where the start is not the
-    extreme."""
+    """The cubic's max and min on (0, h] (the last two of hermite_extremes): never beyond
+    its extremes on [0, h], equal to them where the start is not the extreme, and below
+    them where it is (the start left out)."""
     d0, d1 = rng.normal(0, 1e-4, N), rng.normal(0, 1e-4, N)
     r0, r1 = rng.normal(0, 0.5, N), rng.normal(0, 0.5, N)
     h = rng.uniform(1e-7, 1e-4, N)
-    r0[::9] = r1[::9] = 0.0
-    d1[::9] = d0[::9]
-    ref = np.array(tables.hermite_reach(d0, d1, r0, r1, h)).T
-    got = np.array([tables.hermite_reach_jit(*a) for a in zip(d0, d1, r0, r1, h)])
-    np.testing.assert_array_equal(got, ref)
-    closed = np.array(tables.hermite_extremes(d0, d1, r0, r1, h)).T
-    assert np.all(ref[:, 0] <= closed[:, 0]) and np.all(ref[:, 1] >= closed[:, 1])
-    start_not_max = closed[:, 0] > d0
-    np.testing.assert_array_equal(ref[start_not_max, 0], closed[start_not_max, 0])
-    assert np.any(ref[:, 0] < closed[:, 0])        # a start that was the max is left out
+    hi, lo, _, _, reach_hi, reach_lo = tables.hermite_extremes(d0, d1, r0, r1, h)
+    assert np.all(reach_hi <= hi) and np.all(reach_lo >= lo)
+    start_not_max = hi > d0
+    np.testing.assert_array_equal(reach_hi[start_not_max], hi[start_not_max])
+    start_not_min = lo < d0
+    np.testing.assert_array_equal(reach_lo[start_not_min], lo[start_not_min])
+    assert np.any(reach_hi < hi) and np.any(reach_lo > lo)
+    assert np.all(reach_hi >= d1) and np.all(reach_lo <= d1)
 
 
 def test_hermite_gap_and_graze_margin(rng):

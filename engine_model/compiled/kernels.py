@@ -48,7 +48,6 @@ from ..physics.planar_block import block_solve_jit, planar_block_jit
 from ..physics.tables import graze_margin_jit as graze_margin
 from ..physics.tables import hermite_extremes_jit as hermite_extremes
 from ..physics.tables import hermite_gap_jit as hermite_gap
-from ..physics.tables import hermite_reach_jit as hermite_reach
 from ..physics.tables import periodic_spline_jit
 
 PHYSICS_SOURCES = Path(__file__).resolve().parents[1] / "physics"
@@ -1193,15 +1192,13 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
                 continue
             s = state[j]
             g1, g2 = guard_pair(F, I, j, s, kin[cur, 0, j], kin[cur, 1, j], hyst)
-            hi, lo, s_hi, s_lo = hermite_extremes(kin[prev, 0, j], kin[cur, 0, j],
-                                                  kin[prev, 2, j], kin[cur, 2, j], h)
-            hib, lob, s_hib, s_lob = hermite_extremes(kin[prev, 1, j], kin[cur, 1, j],
-                                                      kin[prev, 3, j], kin[cur, 3, j], h)
-            # the guards' reach on (t_old, t]: the start is the step before's end
-            rhi, rlo = hermite_reach(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
-                                     kin[cur, 2, j], h)
-            rhib, rlob = hermite_reach(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
-                                       kin[cur, 3, j], h)
+            # the guards are compared with the cubic's reach on (t_old, t]: the start is
+            # the step before's end; the event search samples at its extremes
+            _, _, s_hi, s_lo, rhi, rlo = hermite_extremes(kin[prev, 0, j], kin[cur, 0, j],
+                                                          kin[prev, 2, j], kin[cur, 2, j], h)
+            _, _, s_hib, s_lob, rhib, rlob = hermite_extremes(kin[prev, 1, j], kin[cur, 1, j],
+                                                              kin[prev, 3, j], kin[cur, 3, j],
+                                                              h)
             a1, a2 = guard_pair(F, I, j, s, rhi, rhib, hyst)
             b1, b2 = guard_pair(F, I, j, s, rlo, rlob, hyst)
             e1 = max(a1, a2)

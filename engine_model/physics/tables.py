@@ -103,9 +103,11 @@ def periodic_spline_jit(knots, ks, n, coef, cs, rate, theta):
 
 
 def hermite_extremes(d0, d1, r0, r1, h):
-    """Interior max and min of the cubic Hermite through (d0, r0) and (d1, r1) on [0, h]
-    (d in m, r in m/s, h in s), and where they are (as fractions of the step; 1.0 or 0.0
-    where an end is the extreme): the graze check of the event location."""
+    """Max and min of the cubic Hermite through (d0, r0) and (d1, r1) on [0, h] (d in m,
+    r in m/s, h in s), where they are (as fractions of the step; 1.0 or 0.0 where an end is
+    the extreme), and its max and min on (0, h] (the end and the interior extrema, not the
+    start: the end of the step before, whose guards were checked there): the graze check
+    of the event location compares the latter with the guards and samples at the former."""
     a = 2 * d0 + h * r0 - 2 * d1 + h * r1
     b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
     c = h * r0
@@ -113,16 +115,20 @@ def hermite_extremes(d0, d1, r0, r1, h):
     lo = np.minimum(d0, d1)
     s_hi = np.where(d1 >= d0, 1.0, 0.0)
     s_lo = 1.0 - s_hi
+    reach_hi = reach_lo = d1 + 0.0 * d0
     with np.errstate(divide="ignore", invalid="ignore"):
         disc = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
         for sign in (1.0, -1.0):
             s = np.where(np.abs(a) > 1e-300, (-b + sign * disc) / (3 * a),
                          np.where(np.abs(b) > 1e-300, -c / (2 * b), 0.5))
-            s = np.where((s > 0) & (s < 1), s, 0.0)
+            inside = (s > 0) & (s < 1)
+            s = np.where(inside, s, 0.0)
             p = ((a * s + b) * s + c) * s + d0
             s_hi, s_lo = np.where(p > hi, s, s_hi), np.where(p < lo, s, s_lo)
             hi, lo = np.maximum(hi, p), np.minimum(lo, p)
-    return hi, lo, s_hi, s_lo
+            p_inside = np.where(inside, p, d1)
+            reach_hi, reach_lo = np.maximum(reach_hi, p_inside), np.minimum(reach_lo, p_inside)
+    return hi, lo, s_hi, s_lo, reach_hi, reach_lo
 
 
 def hermite_gap(d0, d1, r0, r1, a0, a1, h):
@@ -166,52 +172,9 @@ def hermite_gap_jit(d0, d1, r0, r1, a0, a1, h):
     return max(abs(curve0), abs(curve1)) / 32
 
 
-def hermite_reach(d0, d1, r0, r1, h):
-    """Max and min (m) of the same cubic on (0, h]: the end and the interior extrema, not
-    the start (the end of the step before, whose guards were checked there); the values
-    the graze check compares with the guards (hermite_extremes gives its sample points)."""
-    a = 2 * d0 + h * r0 - 2 * d1 + h * r1
-    b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
-    c = h * r0
-    hi = lo = d1 + 0.0 * d0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        disc = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
-        for sign in (1.0, -1.0):
-            s = np.where(np.abs(a) > 1e-300, (-b + sign * disc) / (3 * a),
-                         np.where(np.abs(b) > 1e-300, -c / (2 * b), 0.5))
-            inside = (s > 0) & (s < 1)
-            s = np.where(inside, s, 0.5)
-            p = np.where(inside, ((a * s + b) * s + c) * s + d0, d1)
-            hi, lo = np.maximum(hi, p), np.minimum(lo, p)
-    return hi, lo
-
-
-@compiled()
-def hermite_reach_jit(d0, d1, r0, r1, h):
-    """hermite_reach for one element: (hi, lo)."""
-    a = 2 * d0 + h * r0 - 2 * d1 + h * r1
-    b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
-    c = h * r0
-    hi = d1
-    lo = d1
-    disc = np.sqrt(max(b * b - 3 * a * c, 0.0))
-    for sign in (1.0, -1.0):
-        if abs(a) > 1e-300:
-            s = (-b + sign * disc) / (3 * a)
-        elif abs(b) > 1e-300:
-            s = -c / (2 * b)
-        else:
-            s = 0.5
-        if s > 0 and s < 1:
-            p = ((a * s + b) * s + c) * s + d0
-            hi = max(hi, p)
-            lo = min(lo, p)
-    return hi, lo
-
-
 @compiled()
 def hermite_extremes_jit(d0, d1, r0, r1, h):
-    """hermite_extremes for one element: (hi, lo, s_hi, s_lo)."""
+    """hermite_extremes for one element: (hi, lo, s_hi, s_lo, reach_hi, reach_lo)."""
     a = 2 * d0 + h * r0 - 2 * d1 + h * r1
     b = -3 * d0 - 2 * h * r0 + 3 * d1 - h * r1
     c = h * r0
@@ -219,6 +182,8 @@ def hermite_extremes_jit(d0, d1, r0, r1, h):
     lo = min(d0, d1)
     s_hi = 1.0 if d1 >= d0 else 0.0
     s_lo = 1.0 - s_hi
+    reach_hi = d1
+    reach_lo = d1
     disc = np.sqrt(max(b * b - 3 * a * c, 0.0))
     for sign in (1.0, -1.0):
         if abs(a) > 1e-300:
@@ -227,7 +192,8 @@ def hermite_extremes_jit(d0, d1, r0, r1, h):
             s = -c / (2 * b)
         else:
             s = 0.5
-        if not (s > 0 and s < 1):
+        inside = s > 0 and s < 1
+        if not inside:
             s = 0.0
         p = ((a * s + b) * s + c) * s + d0
         if p > hi:
@@ -236,4 +202,7 @@ def hermite_extremes_jit(d0, d1, r0, r1, h):
             s_lo = s
         hi = max(hi, p)
         lo = min(lo, p)
-    return hi, lo, s_hi, s_lo
+        if inside:
+            reach_hi = max(reach_hi, p)
+            reach_lo = min(reach_lo, p)
+    return hi, lo, s_hi, s_lo, reach_hi, reach_lo
