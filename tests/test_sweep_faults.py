@@ -49,16 +49,18 @@ def idler_tree(tree):
 
 
 # --- time limits -------------------------------------------------------------------------
-# The time-limit tests sweep one idler case of 400 s simulated time. Its cost is measured
-# in the test (a 1 s run, scaled by 400): 0.2-0.45 s of wall time per simulated second on
-# the 2-core machine of docs/performance.md, as loaded by other work, so the case would run
-# 80-180 s (at least 20 s is asserted). With case_timeout = 2 s the case must end within
+# The time-limit tests sweep one idler case of 2000 s simulated time. Its cost is measured
+# in the test (a 1 s run, scaled by 2000): 0.04 s of wall time per simulated second on the
+# quiet 2-core machine of docs/performance.md since the compiled loop's second pass (0.2-
+# 0.45 s before it, when the case was 400 s long; at 400 s it then took 15 s and the test's
+# own precondition failed), so the case would run about 75 s (at least 20 s is asserted:
+# the limit stays meaningful on a machine 3x faster). With case_timeout = 2 s the case must end within
 # T + 1 s as the worker measures it (the solver checks its flag every step, a step is
 # microseconds; what follows the stop is building the partial run's outputs, a few
 # simulated seconds at 2000 samples/s: measured 0.05-0.15 s), and the sweep within
 # T + 1 s + the start-up of a worker (imports and numba's cache: measured 6-13 s locally
 # and on Dask; 25 s allowed on a loaded machine), well below what the case would take.
-LONG_T_END = 400.0
+LONG_T_END = 2000.0
 STARTUP = 25.0
 LIMIT = 2.0
 
