@@ -480,7 +480,7 @@ def test_a_set_abort_flag_ends_both_paths_before_the_first_step():
 
 @pytest.mark.parametrize("backend", ["compiled", "scipy"])
 def test_time_limit_ends_a_long_run_in_time(backend):
-    """The timing train over 400 (compiled) or 20 (scipy) engine cycles at 2000 rpm would
+    """The timing train over 1000 (compiled) or 20 (scipy) engine cycles at 2000 rpm would
     take minutes; with time_limit=2 its integration ends 2 s after it began (the timer sets
     the flag that the loop reads before each step; the compiled loop holds no GIL, which is
     why a flag and not an exception). Measured (issue 13, a loaded 2-core machine): the
@@ -489,7 +489,9 @@ def test_time_limit_ends_a_long_run_in_time(backend):
     Run), at t = 0.44 s of 24 s (compiled) and 0.0069 s of 1.2 s (scipy)."""
     path = ROOT / "urdf" / "timing_train_i6.urdf"
     model = em.load_model(path).with_speed(2000)
-    cycles = 400 if backend == "compiled" else 20
+    # long enough that 2 s cannot finish it on a machine several times faster than this one
+    # (the compiled loop ran 0.77 s of it in 2 s here after its second pass: 60 s at 1000)
+    cycles = 1000 if backend == "compiled" else 20
     start = time.perf_counter()
     run = em.simulate(model, cycles=cycles, backend=backend, time_limit=2, check=False,
                       output_rate=2e4)
