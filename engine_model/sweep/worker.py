@@ -321,12 +321,24 @@ def die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, daemon=True, name="engine-model-parent-watch").start()
 
 
+def leave() -> None:
+    """End this worker without the interpreter's teardown: it holds no file and nothing
+    unsent (every record went to the driver before), and tearing down numba, LLVM and
+    Pinocchio took 1.3 s, which the driver's sweep waited for."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    os._exit(0)
+
+
 def serve(conn, parent_pid: int) -> None:
     """A local worker process: run the jobs sent on ``conn`` until None or the end of the
     pipe; "start" is sent as a case begins (the driver's clock for its time limit), then
     "warming" and "warmed" around warm_up (not counted in the limit), and "done" with its
     record. Ctrl-C and SIGTERM are left to the driver, which stops the
-    workers."""
+    workers. At the end the process leaves at once (``leave``)."""
     die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -334,9 +346,9 @@ def serve(conn, parent_pid: int) -> None:
         try:
             job = conn.recv()
         except (EOFError, OSError):
-            return
+            leave()
         if job is None:
-            return
+            leave()
         conn.send(("start", job["case_id"]))
         record = run_case(job, lambda *message: conn.send(message))
         conn.send(("done", record))
