@@ -864,6 +864,7 @@ def case_targets(args, results):
     n_full = len(STUDY_SPEEDS) * len(STUDY_PHASES)
     n = len(speeds) * len(STUDY_PHASES)
     repeat = args.study_repeat
+    walls = {}
     for cycles, bound in ((1, 8.0), (8, 30.0)):
         if args.quick and cycles > 1:
             continue
@@ -872,6 +873,7 @@ def case_targets(args, results):
                                      cycles, repeat=repeat)
         P_after = peer_p(args, results, fresh=True)
         P = (P_before + P_after) / 2               # the load drifts while a study runs
+        walls[cycles] = wall
         value = wall / P * n_full / n
         label = (f"study 1 + {cycles} cycles, {n} cases, 2 workers: wall / P"
                  + (f" (x {n_full}/{n}: an estimate)" if n != n_full else ""))
@@ -880,11 +882,21 @@ def case_targets(args, results):
                      f"{P_after:.2f} s after"))
         print(f"  {label}: {value:.2f}", flush=True)
     if not args.quick:
+        # the efficiency where it counts, the study itself (its workers' start paid once),
+        # and on case e's 27-case sweep of about 10 s, whose start-up is a fifth of it
+        wall_1 = benchmarks.study_wall(URDF / "timing_train_i6.urdf", speeds, STUDY_PHASES,
+                                       1, workers=1, repeat=repeat)
+        eff = walls[1] and wall_1 / walls[1] / 2
+        rows.append((f"sweep efficiency 1 -> 2 workers, study 1 + 1 ({n} cases)", 100 * eff,
+                     ">= 90 %", eff >= 0.9, f"{wall_1:.1f} s with 1 worker, "
+                                            f"{walls[1]:.1f} s with 2"))
         case_e(args, results)
         eff = results["e"].get("timing train, study-like cases")
         if eff:
-            rows.append(("sweep efficiency 1 -> 2 workers", 100 * eff["efficiency"], ">= 90 %",
-                         eff["efficiency"] >= 0.9, ""))
+            rows.append(("sweep efficiency 1 -> 2 workers, 27 train cases", 100 * eff["efficiency"],
+                         ">= 90 %", eff["efficiency"] >= 0.9,
+                         f"the machine's {100 * eff['machine']:.0f} % x the sweep's own "
+                         f"{100 * eff['sweep_own']:.0f} % (start-up included)"))
         case_memory(args, results)
         for label, r in results["memory"].items():
             if label.startswith("train"):
