@@ -19,13 +19,13 @@ from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipat
 from .physics.journal import film_force, journal_deflection
 from .physics.loads import drive_motion, load_torques, ramp_clock
 from .physics.planar_block import block_solve, planar_block, planar_block_jit
-from .physics.tables import periodic_spline_eval, periodic_spline_slope
+from .physics.tables import periodic_spline_eval_slope
 from .kinematics import Kinematics
 from .system import System
 
 __all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "block_terms", "drive_motion",
-           "element_accelerations", "element_forces", "journal_film_forces", "kinematics", "load_torques",
-           "stiffness_factors"]
+           "element_accelerations", "element_forces", "joint_accelerations", "journal_film_forces",
+           "kinematics", "load_torques", "stiffness_factors"]
 
 
 @dataclass
@@ -42,6 +42,7 @@ class Kinematic:
     cam_slope: np.ndarray
     journal_ux: np.ndarray | None = None     # (..., njournal): e_r, the dry contact's line
     journal_uy: np.ndarray | None = None
+    drive_acceleration: np.ndarray | None = None   # (..., ndrive): from the drives' tables
 
     def selected(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return select_flank(state, self.d, self.d_back), select_flank(state, self.rate,
@@ -73,10 +74,8 @@ def stiffness_factors(sys: System, q: np.ndarray) -> tuple[np.ndarray, np.ndarra
     slope = np.zeros_like(f)
     for j in _layout(sys).kvars:
         theta = q[..., sys.mesh_kvar_dof[j]]
-        f[..., j] = periodic_spline_eval(sys.mesh_kvar_knots[j], sys.mesh_kvar_coefficients[j],
-                                         theta)
-        slope[..., j] = periodic_spline_slope(sys.mesh_kvar_knots[j],
-                                              sys.mesh_kvar_coefficients[j], theta)
+        f[..., j], slope[..., j] = periodic_spline_eval_slope(
+            sys.mesh_kvar_knots[j], sys.mesh_kvar_coefficients[j], theta)
     return f, slope
 
 
@@ -87,8 +86,9 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
     phi, w = x[..., :nv], x[..., nv:2 * nv]
     q = sys.q0 + sys.omega_nominal * tau + phi
     v = sys.omega_nominal * ratio + w
+    drive_a = None
     if len(sys.drive_dof):
-        vd, _ = drive_motion(sys, q, time)
+        vd, drive_a = drive_motion(sys, q, time)
         v[..., sys.drive_dof] = vd
     lay = _layout(sys)
     d = phi @ sys.mesh_jacobian.T + lay.offset + sys.mesh_drift * tau
@@ -100,8 +100,7 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
         theta = q[..., sys.mesh_cam_dof[j]] - sys.mesh_cam_phase[j]
         knots, coef = sys.mesh_cam_knots[j], sys.mesh_cam_coefficients[j]
         lift, slope[..., j], extra = cam_lift(sys.mesh_cam_scale[j],
-                                              periodic_spline_eval(knots, coef, theta),
-                                              periodic_spline_slope(knots, coef, theta),
+                                              *periodic_spline_eval_slope(knots, coef, theta),
                                               v[..., sys.mesh_cam_dof[j]])
         d[..., j] += lift
         d_back[..., j] += lift
@@ -117,7 +116,18 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
         d_back[..., sys.journal_element] += e
         rate[..., sys.journal_element] += e_rate
         rate_back[..., sys.journal_element] += e_rate
-    return Kinematic(q, v, d, d_back, rate, rate_back, slope, ux, uy)
+    return Kinematic(q, v, d, d_back, rate, rate_back, slope, ux, uy, drive_a)
+
+
+def joint_accelerations(sys: System, t, k: Kinematic, f: np.ndarray) -> np.ndarray:
+    """The joints' accelerations d(omega_nom r + w)/dt (..., nv) at samples (t, x) from
+    f(t, x) and the kinematics k there (the drives' from their tables)."""
+    nv = sys.nv
+    _, _, ratio_rate = ramp_clock(sys.ramp, np.asarray(t, float)[..., None])
+    a = f[..., nv:2 * nv] + sys.omega_nominal * ratio_rate
+    if len(sys.drive_dof):
+        a[..., sys.drive_dof] = k.drive_acceleration
+    return a
 
 
 def element_accelerations(sys: System, t: float, k: Kinematic, f: np.ndarray
@@ -125,12 +135,8 @@ def element_accelerations(sys: System, t: float, k: Kinematic, f: np.ndarray
     """d'' (m/s^2) of every contact element on its drive and back flanks at (t, x) from f(t, x)
     and the kinematics k there: G a with a the joints' accelerations (the drives' from their
     tables). NaN for elements whose deflection has a cam or journal term (not linear in q)."""
-    nv = sys.nv
-    _, _, ratio_rate = ramp_clock(sys.ramp, np.asarray(float(t)))
-    a = f[nv:2 * nv] + sys.omega_nominal * ratio_rate
-    if len(sys.drive_dof):
-        a[sys.drive_dof] = drive_motion(sys, k.q, float(t))[1]
-    acc, acc_back = sys.mesh_jacobian @ a, sys.mesh_jacobian_back @ a
+    a = joint_accelerations(sys, t, k, f)
+    acc, acc_back = a @ sys.mesh_jacobian.T, a @ sys.mesh_jacobian_back.T
     nonlinear = sys.mesh_cam_dof >= 0
     if sys.has_journals:
         nonlinear = nonlinear.copy()

@@ -11,8 +11,8 @@ import numpy as np
 from .integrate import Trajectory
 from .model import GearTrain
 from .physics.contact import contact_potential_energy
-from .physics.loads import drive_motion, load_torques, ramp_clock
-from .rhs import RightHandSide, element_forces, kinematics
+from .physics.loads import load_torques, ramp_clock
+from .rhs import RightHandSide, element_forces, joint_accelerations, kinematics
 from .run import Run, RunParameters, SolverStatistics
 from .system import System
 from .version import __version__
@@ -55,12 +55,8 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
     nv = sys.nv
     k = kinematics(sys, traj.t, traj.x)
     F, _, f, _, d, rate = element_forces(sys, traj.state, k)
-    _, ratio, ratio_rate = ramp_clock(sys.ramp, traj.t)
-    ratio, ratio_rate = np.broadcast_to(ratio, traj.t.shape), np.broadcast_to(ratio_rate,
-                                                                             traj.t.shape)
-    a = traj.xdot[:, nv:2 * nv] + sys.omega_nominal * ratio_rate[:, None]   # d(omega r + w)/dt
-    if len(sys.drive_dof):
-        a[:, sys.drive_dof] = drive_motion(sys, k.q, traj.t)[1]
+    ratio = np.broadcast_to(ramp_clock(sys.ramp, traj.t)[1], traj.t.shape)
+    a = joint_accelerations(sys, traj.t, k, traj.xdot)
     kinetic = RightHandSide(sys, traj.state[0]).kinetic_energy(k.q, k.v)
     b = sys.spring_dof
     potential = (np.sum(0.5 * sys.spring_stiffness * k.q[:, b] ** 2

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..system import System
 from .jit import compiled
-from .tables import periodic_spline_eval, periodic_spline_slope
+from .tables import periodic_spline_eval, periodic_spline_eval_slope
 
 CONSTANT, TABLE, HARMONIC = 0, 1, 2    # System.load_kind
 
@@ -132,9 +132,10 @@ def _speed_table(tables, i, alpha, theta, slope: bool):
     for g in np.unique(i):
         at = i == g
         for (knots, coef), v, sl in ((tables[g], value, s), (tables[g + 1], value_next, s_next)):
-            v[at] = periodic_spline_eval(knots, coef, theta[at])
             if slope:
-                sl[at] = periodic_spline_slope(knots, coef, theta[at])
+                v[at], sl[at] = periodic_spline_eval_slope(knots, coef, theta[at])
+            else:
+                v[at] = periodic_spline_eval(knots, coef, theta[at])
     return (value + alpha * (value_next - value), s + alpha * (s_next - s),
             value_next - value)
 
@@ -180,8 +181,7 @@ def drive_motion(sys: System, q: np.ndarray, t: np.ndarray | float = 0.0
             value_rate = step * alpha_rate
         elif sys.drive_knots[p] is not None:
             knots, coef = sys.drive_knots[p], sys.drive_coefficients[p]
-            value = periodic_spline_eval(knots, coef, theta)
-            slope = periodic_spline_slope(knots, coef, theta)
+            value, slope = periodic_spline_eval_slope(knots, coef, theta)
         speed, scale = sys.drive_speed[p], sys.drive_scale[p]
         v[..., p] = speed * r + scale * value
         a[..., p] = speed * rate + (scale * slope * v[..., p] + scale * value_rate)

@@ -24,20 +24,37 @@ def periodic_interval(knots: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray,
     return i, knots[0] + u - knots[i]
 
 
+def _cubic_value(c, dx):
+    return ((c[0] * dx + c[1]) * dx + c[2]) * dx + c[3]
+
+
+def _cubic_slope(c, dx):
+    return (3 * c[0] * dx + 2 * c[1]) * dx + c[2]
+
+
+def _pieces(knots: np.ndarray, coefficients: np.ndarray, angle: np.ndarray):
+    """The coefficients (4, ...) of each angle's interval and its offset dx (rad)."""
+    i, dx = periodic_interval(knots, angle)
+    return coefficients[:, i], dx
+
+
 def periodic_spline_eval(knots: np.ndarray, coefficients: np.ndarray,
                          angle: np.ndarray) -> np.ndarray:
     """y(angle), in the table's units."""
-    i, dx = periodic_interval(knots, angle)
-    c = coefficients
-    return ((c[0, i] * dx + c[1, i]) * dx + c[2, i]) * dx + c[3, i]
+    return _cubic_value(*_pieces(knots, coefficients, angle))
 
 
 def periodic_spline_slope(knots: np.ndarray, coefficients: np.ndarray,
                           angle: np.ndarray) -> np.ndarray:
     """dy/dangle, in the table's units per rad."""
-    i, dx = periodic_interval(knots, angle)
-    c = coefficients
-    return (3 * c[0, i] * dx + 2 * c[1, i]) * dx + c[2, i]
+    return _cubic_slope(*_pieces(knots, coefficients, angle))
+
+
+def periodic_spline_eval_slope(knots: np.ndarray, coefficients: np.ndarray,
+                               angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(periodic_spline_eval, periodic_spline_slope) with one interval search."""
+    c, dx = _pieces(knots, coefficients, angle)
+    return _cubic_value(c, dx), _cubic_slope(c, dx)
 
 
 def periodic_spline_mean(knots: np.ndarray, coefficients: np.ndarray) -> float:
