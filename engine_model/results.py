@@ -262,6 +262,20 @@ def _write_meta(f, meta: dict) -> None:
 
 
 STREAM_CHUNK = 512      # rows of an HDF5 chunk of a streamed file's series
+# a series is written compressed when a sample of it shrinks below COMPRESSED_SIZE of its
+# bytes: a decimated case's velocities, accelerations and deflection rates (the mantissas
+# are noise) shrink to only 93-95 % while their gzip took half of the file's writing time
+COMPRESSED_SIZE = 0.9
+COMPRESSION_SAMPLE = 2048   # values of a series tried
+
+
+def compresses(data: np.ndarray) -> bool:
+    """Whether gzip level 1 of ``data``'s bytes (shuffled, as the file's filter does) shrinks
+    its first COMPRESSION_SAMPLE values below COMPRESSED_SIZE."""
+    import zlib
+    sample = np.ascontiguousarray(data.reshape(-1)[:COMPRESSION_SAMPLE])
+    shuffled = sample.view(np.uint8).reshape(-1, sample.itemsize).T.tobytes()
+    return len(zlib.compress(shuffled, 1)) < COMPRESSED_SIZE * len(shuffled)
 
 
 def _write(f, run: Run, resizable: bool = False, optional: tuple[str, ...] = ()) -> None:
@@ -287,7 +301,7 @@ def _write(f, run: Run, resizable: bool = False, optional: tuple[str, ...] = ())
         data = np.asarray(getattr(run, attr))
         if data.ndim != len(dim_names):
             data = data.reshape(tuple(len(dims[d]) for d in dim_names))
-        big = data.size > 4096 or dim_names[0] in growing
+        big = dim_names[0] in growing or (data.size > 4096 and compresses(data))
         extra = {}
         if dim_names[0] in growing:
             extra = dict(maxshape=(None,) + data.shape[1:],
