@@ -131,19 +131,25 @@ def select_rows(run: Run, rows) -> Run:
                                        for name in sample_fields(run)})
 
 
+def kept_samples(t: np.ndarray, keep: str, rate: float | None = None) -> np.ndarray:
+    """Rows of the samples ``t`` that ``keep`` keeps: every one ("full"), those of kept_rows
+    and the last ("decimated", ``rate`` samples/s), or the first and the last ("metrics")."""
+    rate = check_keep(keep, rate)
+    n = len(t)
+    if keep == "full":
+        return np.arange(n)
+    if keep == "metrics":
+        return np.unique([0, n - 1])
+    return np.union1d(kept_rows(t, float(t[0]), rate, -np.inf)[0], [n - 1])
+
+
 def decimated(run: Run, keep: str, rate: float | None = None) -> Run:
-    """The samples of ``run`` that ``keep`` keeps: every one ("full"), those of kept_rows
-    and the last ("decimated"), or the first and the last ("metrics"); meta says which."""
+    """The samples of ``run`` that ``keep`` keeps (kept_samples); meta says which."""
     import dataclasses
     rate = check_keep(keep, rate)
-    n = len(run.t)
     if keep == "full":      # (a run read from a decimated file stays what it is)
         return dataclasses.replace(run, meta={"keep": "full", "keep_rate": 0.0, **run.meta})
-    if keep == "metrics":
-        rows = np.unique([0, n - 1])
-    else:
-        rows = np.union1d(kept_rows(run.t, float(run.t[0]), rate, -np.inf)[0], [n - 1])
-    return dataclasses.replace(select_rows(run, rows),
+    return dataclasses.replace(select_rows(run, kept_samples(run.t, keep, rate)),
                                meta={**run.meta, "keep": keep, "keep_rate": rate})
 
 

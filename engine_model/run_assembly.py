@@ -12,6 +12,7 @@ from .integrate import Trajectory
 from .model import GearTrain
 from .physics.contact import contact_potential_energy
 from .physics.loads import load_torques, ramp_clock
+from .results import kept_samples
 from .rhs import RightHandSide, element_forces, joint_accelerations, kinematics
 from .run import Run, RunParameters, SolverStatistics
 from .system import System
@@ -51,19 +52,30 @@ def trim(traj: Trajectory, t0: float) -> Trajectory:
         event_rate=traj.event_rate[keep])
 
 
-def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
+def assemble_run(model: GearTrain, sys: System, traj: Trajectory, keep: str = "full",
+                 keep_rate: float | None = None) -> Run:
+    """The Run of ``traj``. ``keep`` other than "full": the potential energy and the load
+    torques only at the samples a record of that keep (and ``keep_rate``) keeps
+    (results.kept_samples), NaN at the others, for a caller that keeps no others (a sweep
+    case's file; its impact table needs the contact elements' series at every sample)."""
     nv = sys.nv
     k = kinematics(sys, traj.t, traj.x)
     F, _, f, _, d, rate = element_forces(sys, traj.state, k)
     ratio = np.broadcast_to(ramp_clock(sys.ramp, traj.t)[1], traj.t.shape)
     a = joint_accelerations(sys, traj.t, k, traj.xdot)
     kinetic = RightHandSide(sys, traj.state[0]).kinetic_energy(k.q, k.v)
+    rows = slice(None) if keep == "full" else kept_samples(traj.t, keep, keep_rate)
+    q, t = k.q[rows], traj.t[rows]
     b = sys.spring_dof
-    potential = (np.sum(0.5 * sys.spring_stiffness * k.q[:, b] ** 2
-                        + sys.spring_preload * k.q[:, b], axis=1)
-                 + np.sum(contact_potential_energy(traj.state, d, sys.mesh_stiffness * f,
-                                                   sys.mesh_half_backlash), axis=1)
-                 - (k.q - sys.q0) @ sys.gravity_force)
+    potential = np.full(traj.t.shape, np.nan)
+    potential[rows] = (np.sum(0.5 * sys.spring_stiffness * q[:, b] ** 2
+                              + sys.spring_preload * q[:, b], axis=1)
+                       + np.sum(contact_potential_energy(traj.state[rows], d[rows],
+                                                         sys.mesh_stiffness * f[rows],
+                                                         sys.mesh_half_backlash), axis=1)
+                       - (q - sys.q0) @ sys.gravity_force)
+    torques = np.full(traj.t.shape + (len(sys.load_names),), np.nan)
+    torques[rows] = load_torques(sys, q, t)
     mesh_accel = np.where(traj.state < 0, a @ sys.mesh_jacobian_back.T, a @ sys.mesh_jacobian.T)
     for j in np.flatnonzero(sys.mesh_cam_dof >= 0):   # d(slope * v)/dt, slope' by difference
         dof = sys.mesh_cam_dof[j]
@@ -82,7 +94,7 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory) -> Run:
         event_velocity=traj.event_rate, work_in=traj.x[:, 2 * nv].copy(),
         dissipated=traj.x[:, 2 * nv + 1].copy(), kinetic_energy=kinetic,
         potential_energy=potential, parameters=run_parameters(model, sys),
-        load_names=sys.load_names, load_torques=load_torques(sys, k.q, traj.t),
+        load_names=sys.load_names, load_torques=torques,
         status=traj.status, message=traj.message, failed_mesh=traj.failed_mesh,
         stats=SolverStatistics.from_dict(traj.stats), meta=meta,
         drive_speed_rpm=(abs(sys.drive_speed[0]) * 30 / np.pi * ratio

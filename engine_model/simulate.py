@@ -42,7 +42,7 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
              duration: float | None = None, cycles: float | None = None, settle: float = 0.0,
              window: tuple[float, float] | None = None, record: str = "all",
               initial: str = "file", time_limit: float | None = None, progress=False,
-              sink=None, chunk_rows: int = 4096, **settings) -> Run:
+              sink=None, chunk_rows: int = 4096, keep: str = "full", **settings) -> Run:
     """Integrate ``model`` from ``t_start`` to ``t_end`` (s) and return a Run.
 
     For engine models (one drive): ``speed_rpm`` runs the drive at that speed (its {rpm}
@@ -77,6 +77,11 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     ``chunk_rows`` consecutive samples with their contact changes (in order, each sample
     once); the returned Run is then the rest, after the last piece given. The integration
     does not depend on it (engine_model/streaming.py writes a long run to a file with it).
+
+    ``keep`` (results.KEEPS): "full" (the default) computes every output at every sample;
+    "decimated" or "metrics" the potential energy and the load torques only at the samples
+    a file of that keep keeps (results.kept_samples at results.DECIMATED_RATE; NaN at the
+    others), for a caller that writes such a file (save_run or run_image with that keep).
     """
     from .errors import EngineModelError, SolverError
     if time_limit is not None and (isinstance(time_limit, bool) or not (
@@ -127,6 +132,10 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
         raise EngineModelError(f"unknown record '{record}'; choose one of {', '.join(RECORDS)}")
     if sink is not None and record != "all":
         raise EngineModelError("a sink receives every sample: record must be 'all'")
+    from .results import check_keep
+    check_keep(keep, None)
+    if sink is not None and keep != "full":
+        raise EngineModelError("a sink receives every sample: keep must be 'full'")
     if run_up is not None:
         from .runup import ramped, speed_note
         model, sys, grid = ramped(model, run_up, build_system, float(t_start))
@@ -153,7 +162,7 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
                         f"{traj.stats['aborted_at']:.9g} s")
     if record == "window" and window is not None:
         traj = trim(traj, window[0])
-    run = assemble_run(model, sys, traj)
+    run = assemble_run(model, sys, traj, keep)
     run.meta["window"] = list(window) if window else [float(t_start), float(t_end)]
     run.meta["speed_rpm"] = model.speed_rpm if run_up is None else None
     if run_up is not None:

@@ -189,7 +189,7 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
             wall += startup
             record["startup_time"] = startup
         options = dict(job["solver"])
-        keep = options.pop("keep", "full")
+        keep = options["keep"] = options.get("keep", "full")
         if limit is not None:   # what is left of the case's time after reading the model
             options["time_limit"] = max(limit - (time.perf_counter() - wall), 1e-3)
         auto = job.get("auto")
