@@ -54,20 +54,24 @@ def trim(traj: Trajectory, t0: float) -> Trajectory:
 
 def assemble_run(model: GearTrain, sys: System, traj: Trajectory, keep: str = "full",
                  keep_rate: float | None = None) -> Run:
-    """The Run of ``traj``. ``keep`` other than "full": the potential energy and the load
-    torques only at the samples a record of that keep (and ``keep_rate``) keeps
+    """The Run of ``traj``. ``keep`` other than "full": the energies and the load torques
+    only at the samples a record of that keep (and ``keep_rate``) keeps
     (results.kept_samples), NaN at the others, for a caller that keeps no others (a sweep
-    case's file; its impact table needs the contact elements' series at every sample)."""
+    case's file; its impact table needs the contact elements' series at every sample).
+    Each sample's values are those of "full" (elementwise laws), but for the matrix
+    products v M v and q g, which BLAS may round differently for fewer rows: by at most
+    (nv + 1) eps of sum |v_i M_ij v_j| and of sum |q_i g_i| (for the timing train on an
+    AMD EPYC they were the same bit for bit)."""
     nv = sys.nv
     k = kinematics(sys, traj.t, traj.x)
     F, _, f, _, d, rate = element_forces(sys, traj.state, k)
     ratio = np.broadcast_to(ramp_clock(sys.ramp, traj.t)[1], traj.t.shape)
     a = joint_accelerations(sys, traj.t, k, traj.xdot)
-    kinetic = RightHandSide(sys, traj.state[0]).kinetic_energy(k.q, k.v)
     rows = slice(None) if keep == "full" else kept_samples(traj.t, keep, keep_rate)
     q, t = k.q[rows], traj.t[rows]
+    kinetic, potential = np.full(traj.t.shape, np.nan), np.full(traj.t.shape, np.nan)
+    kinetic[rows] = RightHandSide(sys, traj.state[0]).kinetic_energy(q, k.v[rows])
     b = sys.spring_dof
-    potential = np.full(traj.t.shape, np.nan)
     potential[rows] = (np.sum(0.5 * sys.spring_stiffness * q[:, b] ** 2
                               + sys.spring_preload * q[:, b], axis=1)
                        + np.sum(contact_potential_energy(traj.state[rows], d[rows],
