@@ -183,6 +183,49 @@ def test_a_bad_keep_is_refused(tmp_path):
                                                               .iterdir())
 
 
+@pytest.mark.parametrize("keep", ["decimated", "metrics"])
+def test_a_run_for_a_small_file_has_the_energies_and_loads_of_its_kept_samples(keep):
+    """simulate(keep=...) computes the energies and load torques only at the samples a file
+    of that keep keeps (NaN elsewhere): what the file keeps is that of the full run, every
+    series bit for bit but the energies' matrix products v M v and (q - q0) g, which BLAS
+    may sum in another order for fewer rows: at most (nv + 1) eps of the sums of their
+    terms' magnitudes (each of the nv + 1 roundings of a sum of nv products is within eps
+    of the partial sum, itself within that sum of magnitudes)."""
+    from engine_model.results import decimated, kept_samples
+    from engine_model.system import build_system
+    model = em.load_model(IDLER)
+    full = em.simulate(model, SHORT["t_end"])
+    small = em.simulate(model, SHORT["t_end"], keep=keep)
+    rows = kept_samples(full.t, keep)
+    assert 0 < len(rows) < len(full.t) and np.isfinite(small.kinetic_energy[rows]).all()
+    others = np.setdiff1d(np.arange(len(full.t)), rows)
+    for name in ("kinetic_energy", "potential_energy", "load_torques"):
+        assert np.isnan(getattr(small, name)[others]).all(), name
+    a, b = decimated(full, keep), decimated(small, keep)
+    for name in ("t", "positions", "velocities", "accelerations", "deflections",
+                 "deflection_rates", "deflection_accelerations", "forces", "states",
+                 "work_in", "dissipated", "load_torques", "event_t", "event_velocity"):
+        np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+    sys_ = build_system(model)
+    eps = (sys_.nv + 1) * np.finfo(float).eps
+    v, q = a.velocities, a.positions
+    kinetic = eps * 0.5 * np.einsum("ni,ij,nj->n", np.abs(v), np.abs(sys_.mass_matrix), np.abs(v))
+    gravity = eps * (np.abs(q - sys_.q0) @ np.abs(sys_.gravity_force))
+    assert np.all(np.abs(b.kinetic_energy - a.kinetic_energy) <= kinetic)
+    assert np.all(np.abs(b.potential_energy - a.potential_energy) <= gravity + eps * np.abs(
+        a.potential_energy))
+
+
+def test_a_bad_keep_of_simulate_is_refused():
+    model = em.load_model(IDLER)
+    with pytest.raises(em.EngineModelError, match=r"^unknown keep 'some'; choose one of "
+                                                  r"full, decimated, metrics$"):
+        em.simulate(model, SHORT["t_end"], keep="some")
+    with pytest.raises(em.EngineModelError, match=r"^a sink receives every sample: keep "
+                                                  r"must be 'full'$"):
+        em.simulate(model, SHORT["t_end"], keep="decimated", sink=lambda piece: None)
+
+
 def test_a_metrics_only_record_keeps_the_ends_the_changes_and_the_impacts(tmp_path):
     run = em.simulate(em.load_model(IDLER), SHORT["t_end"])
     from engine_model.impact_table import impact_table

@@ -151,6 +151,9 @@ def test_periodic_spline(rng, grid):
                             [0.0, 2 * np.pi, -2 * np.pi, 1e4, -1e4]])
     ref_y = tables.periodic_spline_eval(table.knots, table.coefficients, theta)
     ref_s = tables.periodic_spline_slope(table.knots, table.coefficients, theta)
+    both = tables.periodic_spline_eval_slope(table.knots, table.coefficients, theta)
+    np.testing.assert_array_equal(both[0], ref_y)    # one interval search for both
+    np.testing.assert_array_equal(both[1], ref_s)
     buffer, ks, n, cs = flat(table)
     rate = n / (table.knots[-1] - table.knots[0])
     for guess in (rate, 0.7 * rate, 0.0):      # the rate only guesses the interval
