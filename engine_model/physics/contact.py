@@ -70,8 +70,11 @@ def contact_force(state: np.ndarray, d: np.ndarray, rate: np.ndarray, k: np.ndar
     Leaves out: friction, tooth-profile errors (k may carry a stiffness variation factor).
     """
     raw = np.where(state != 0, k * (d - state * half_backlash) + c * rate, 0.0)
+    limits = np.asarray(law) == ELASTOBACKLASH
+    if not limits.any():            # the limit of no element: raw, a third of the work
+        return raw
     limited = np.where(state > 0, np.maximum(raw, 0.0), np.minimum(raw, 0.0))
-    return np.where(law == ELASTOBACKLASH, limited, raw)
+    return np.where(limits, limited, raw)
 
 
 @compiled(inline=True)
