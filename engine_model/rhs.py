@@ -69,8 +69,12 @@ def _layout(sys: System) -> _Layout:
 
 
 def stiffness_factors(sys: System, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Stiffness factor f and df/dtheta of each element (1 and 0 where constant)."""
-    f = np.ones(q.shape[:-1] + (sys.nmesh,))
+    """Stiffness factor f and df/dtheta of each element (1 and 0 where constant; read-only
+    when no element varies)."""
+    shape = q.shape[:-1] + (sys.nmesh,)
+    if not len(_layout(sys).kvars):
+        return np.broadcast_to(1.0, shape), np.broadcast_to(0.0, shape)
+    f = np.ones(shape)
     slope = np.zeros_like(f)
     for j in _layout(sys).kvars:
         theta = q[..., sys.mesh_kvar_dof[j]]
@@ -173,7 +177,7 @@ def element_forces(sys: System, state: np.ndarray, k: Kinematic):
     deflection and rate of every contact element (batch; ``state`` broadcasts)."""
     d, rate = k.selected(state)
     f, f_slope = stiffness_factors(sys, k.q)
-    stiffness = sys.mesh_stiffness * f
+    stiffness = sys.mesh_stiffness * f if len(_layout(sys).kvars) else sys.mesh_stiffness
     F = contact_force(state, d, rate, stiffness, sys.mesh_damping, sys.mesh_half_backlash,
                       sys.mesh_law)
     Fs = spring_force(state, d, stiffness, sys.mesh_half_backlash)

@@ -18,7 +18,8 @@ from .jit import compiled
 def periodic_interval(knots: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Interval index i and offset dx (rad) of each angle, wrapped into the period."""
     period = knots[-1] - knots[0]
-    u = np.mod(angle - knots[0], period)
+    u = np.fmod(angle - knots[0], period)   # np.mod(., period) bit for bit (period > 0,
+    u = np.where(u < 0, u + period, u) + 0.0    # +0.0 for a zero) at two thirds of its cost
     i = np.searchsorted(knots, knots[0] + u, side="right") - 1
     i = np.minimum(np.maximum(i, 0), len(knots) - 2)      # np.clip, at a third of its cost
     return i, knots[0] + u - knots[i]
