@@ -24,7 +24,8 @@ from .kinematics import Kinematics
 from .system import System
 
 __all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "block_terms", "drive_motion",
-           "element_accelerations", "element_forces", "joint_accelerations", "journal_film_forces",
+           "contact_accelerations", "element_accelerations", "element_forces",
+           "flank_accelerations", "joint_accelerations", "journal_film_forces",
            "kinematics", "load_torques", "stiffness_factors"]
 
 
@@ -134,13 +135,29 @@ def joint_accelerations(sys: System, t, k: Kinematic, f: np.ndarray) -> np.ndarr
     return a
 
 
+def flank_accelerations(sys: System, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """G a on the drive and back flanks (..., nmesh), m/s^2, from the joints' accelerations
+    a (..., nv): every contact element's d'' but for its cam or journal terms."""
+    return a @ sys.mesh_jacobian.T, a @ sys.mesh_jacobian_back.T
+
+
+def contact_accelerations(sys: System, state: np.ndarray, k: Kinematic, a: np.ndarray
+                          ) -> np.ndarray:
+    """d'' (m/s^2) of every contact element on the flank of ``state`` at samples with the
+    kinematics k and joint accelerations a: G a, plus a cam's term of d(slope * v)/dt,
+    slope * a (slope' by difference; a journal's term is left out)."""
+    acc = select_flank(state, *flank_accelerations(sys, a))
+    for j in _layout(sys).cams:
+        acc[..., j] += k.cam_slope[..., j] * a[..., sys.mesh_cam_dof[j]]
+    return acc
+
+
 def element_accelerations(sys: System, t: float, k: Kinematic, f: np.ndarray
                           ) -> tuple[np.ndarray, np.ndarray]:
     """d'' (m/s^2) of every contact element on its drive and back flanks at (t, x) from f(t, x)
     and the kinematics k there: G a with a the joints' accelerations (the drives' from their
     tables). NaN for elements whose deflection has a cam or journal term (not linear in q)."""
-    a = joint_accelerations(sys, t, k, f)
-    acc, acc_back = a @ sys.mesh_jacobian.T, a @ sys.mesh_jacobian_back.T
+    acc, acc_back = flank_accelerations(sys, joint_accelerations(sys, t, k, f))
     nonlinear = sys.mesh_cam_dof >= 0
     if sys.has_journals:
         nonlinear = nonlinear.copy()

@@ -13,7 +13,8 @@ from .model import GearTrain
 from .physics.contact import contact_potential_energy
 from .physics.loads import load_torques, ramp_clock
 from .results import kept_samples
-from .rhs import RightHandSide, element_forces, joint_accelerations, kinematics
+from .rhs import (RightHandSide, contact_accelerations, element_forces,
+                  joint_accelerations, kinematics)
 from .run import Run, RunParameters, SolverStatistics
 from .system import System
 from .version import __version__
@@ -80,10 +81,7 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory, keep: str = "f
                        - (q - sys.q0) @ sys.gravity_force)
     torques = np.full(traj.t.shape + (len(sys.load_names),), np.nan)
     torques[rows] = load_torques(sys, q, t)
-    mesh_accel = np.where(traj.state < 0, a @ sys.mesh_jacobian_back.T, a @ sys.mesh_jacobian.T)
-    for j in np.flatnonzero(sys.mesh_cam_dof >= 0):   # d(slope * v)/dt, slope' by difference
-        dof = sys.mesh_cam_dof[j]
-        mesh_accel[:, j] += k.cam_slope[:, j] * a[:, dof]
+    mesh_accel = contact_accelerations(sys, traj.state, k, a)
     units = tuple("rad" if r else "m" for r in sys.joint_rotational)
     meta = dict(model_name=model.name, model_path=model.path,
                 model_file=str(Path(model.path).resolve()), model_sha256=model.sha256,
