@@ -287,3 +287,26 @@ def test_a_case_sealed_in_memory_has_the_checksum_of_one_read_back(which, tree, 
         f["mesh_half_backlash"][0] += 1e-6
     with pytest.raises(em.errors.ResultFileError, match="damaged"):
         read_case_meta(new, verify=True)
+
+
+def test_only_series_that_shrink_are_compressed(tmp_path):
+    """A series is gzip'd exactly when a sample of it shrinks below COMPRESSED_SIZE (zeros
+    do, random bytes do not), what is gzip'd is smaller than its bytes, and every series
+    reads back bit for bit."""
+    import h5py
+    from engine_model.results import compresses
+    rng = np.random.default_rng(7)
+    assert compresses(np.zeros(5000, np.int8))
+    assert not compresses(rng.integers(0, 2**63, 5000))     # random bytes do not shrink
+    run = em.simulate(em.load_model(IDLER), 0.3)       # series of more than 4096 values
+    save_run(run, tmp_path / "r.h5")
+    back = em.load_run(tmp_path / "r.h5")
+    with h5py.File(tmp_path / "r.h5") as f:
+        assert f["mesh_state"].compression == "gzip"
+        for name, attr in (("mesh_state", "states"), ("v", "velocities"), ("a", "accelerations")):
+            ds, values = f[name], getattr(run, attr)
+            assert values.size > 4096
+            assert (ds.compression == "gzip") == compresses(values), name
+            if ds.compression:
+                assert ds.id.get_storage_size() < values.nbytes, name
+            np.testing.assert_array_equal(getattr(back, attr), values)
