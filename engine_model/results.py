@@ -131,19 +131,25 @@ def select_rows(run: Run, rows) -> Run:
                                        for name in sample_fields(run)})
 
 
+def kept_samples(t: np.ndarray, keep: str, rate: float | None = None) -> np.ndarray:
+    """Rows of the samples ``t`` that ``keep`` keeps: every one ("full"), those of kept_rows
+    and the last ("decimated", ``rate`` samples/s), or the first and the last ("metrics")."""
+    rate = check_keep(keep, rate)
+    n = len(t)
+    if keep == "full":
+        return np.arange(n)
+    if keep == "metrics":
+        return np.unique([0, n - 1])
+    return np.union1d(kept_rows(t, float(t[0]), rate, -np.inf)[0], [n - 1])
+
+
 def decimated(run: Run, keep: str, rate: float | None = None) -> Run:
-    """The samples of ``run`` that ``keep`` keeps: every one ("full"), those of kept_rows
-    and the last ("decimated"), or the first and the last ("metrics"); meta says which."""
+    """The samples of ``run`` that ``keep`` keeps (kept_samples); meta says which."""
     import dataclasses
     rate = check_keep(keep, rate)
-    n = len(run.t)
     if keep == "full":      # (a run read from a decimated file stays what it is)
         return dataclasses.replace(run, meta={"keep": "full", "keep_rate": 0.0, **run.meta})
-    if keep == "metrics":
-        rows = np.unique([0, n - 1])
-    else:
-        rows = np.union1d(kept_rows(run.t, float(run.t[0]), rate, -np.inf)[0], [n - 1])
-    return dataclasses.replace(select_rows(run, rows),
+    return dataclasses.replace(select_rows(run, kept_samples(run.t, keep, rate)),
                                meta={**run.meta, "keep": keep, "keep_rate": rate})
 
 
@@ -262,6 +268,20 @@ def _write_meta(f, meta: dict) -> None:
 
 
 STREAM_CHUNK = 512      # rows of an HDF5 chunk of a streamed file's series
+# a series is written compressed when a sample of it shrinks below COMPRESSED_SIZE of its
+# bytes: a decimated case's velocities, accelerations and deflection rates (the mantissas
+# are noise) shrink to only 93-95 % while their gzip took half of the file's writing time
+COMPRESSED_SIZE = 0.9
+COMPRESSION_SAMPLE = 2048   # values of a series tried
+
+
+def compresses(data: np.ndarray) -> bool:
+    """Whether gzip level 1 of ``data``'s bytes (shuffled, as the file's filter does) shrinks
+    its first COMPRESSION_SAMPLE values below COMPRESSED_SIZE."""
+    import zlib
+    sample = np.ascontiguousarray(data.reshape(-1)[:COMPRESSION_SAMPLE])
+    shuffled = sample.view(np.uint8).reshape(-1, sample.itemsize).T.tobytes()
+    return len(zlib.compress(shuffled, 1)) < COMPRESSED_SIZE * len(shuffled)
 
 
 def _write(f, run: Run, resizable: bool = False, optional: tuple[str, ...] = ()) -> None:
@@ -287,7 +307,7 @@ def _write(f, run: Run, resizable: bool = False, optional: tuple[str, ...] = ())
         data = np.asarray(getattr(run, attr))
         if data.ndim != len(dim_names):
             data = data.reshape(tuple(len(dims[d]) for d in dim_names))
-        big = data.size > 4096 or dim_names[0] in growing
+        big = dim_names[0] in growing or (data.size > 4096 and compresses(data))
         extra = {}
         if dim_names[0] in growing:
             extra = dict(maxshape=(None,) + data.shape[1:],

@@ -19,13 +19,14 @@ from .physics.contact import (backlash_damping_force, cam_lift, contact_dissipat
 from .physics.journal import film_force, journal_deflection
 from .physics.loads import drive_motion, load_torques, ramp_clock
 from .physics.planar_block import block_solve, planar_block, planar_block_jit
-from .physics.tables import periodic_spline_eval, periodic_spline_slope
+from .physics.tables import periodic_spline_eval_slope
 from .kinematics import Kinematics
 from .system import System
 
 __all__ = ["Kinematic", "NonFiniteDerivative", "RightHandSide", "block_terms", "drive_motion",
-           "element_accelerations", "element_forces", "journal_film_forces", "kinematics", "load_torques",
-           "stiffness_factors"]
+           "contact_accelerations", "element_accelerations", "element_forces",
+           "flank_accelerations", "joint_accelerations", "journal_film_forces",
+           "kinematics", "load_torques", "stiffness_factors"]
 
 
 @dataclass
@@ -42,6 +43,7 @@ class Kinematic:
     cam_slope: np.ndarray
     journal_ux: np.ndarray | None = None     # (..., njournal): e_r, the dry contact's line
     journal_uy: np.ndarray | None = None
+    drive_acceleration: np.ndarray | None = None   # (..., ndrive): from the drives' tables
 
     def selected(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return select_flank(state, self.d, self.d_back), select_flank(state, self.rate,
@@ -68,15 +70,17 @@ def _layout(sys: System) -> _Layout:
 
 
 def stiffness_factors(sys: System, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Stiffness factor f and df/dtheta of each element (1 and 0 where constant)."""
-    f = np.ones(q.shape[:-1] + (sys.nmesh,))
+    """Stiffness factor f and df/dtheta of each element (1 and 0 where constant; read-only
+    when no element varies)."""
+    shape = q.shape[:-1] + (sys.nmesh,)
+    if not len(_layout(sys).kvars):
+        return np.broadcast_to(1.0, shape), np.broadcast_to(0.0, shape)
+    f = np.ones(shape)
     slope = np.zeros_like(f)
     for j in _layout(sys).kvars:
         theta = q[..., sys.mesh_kvar_dof[j]]
-        f[..., j] = periodic_spline_eval(sys.mesh_kvar_knots[j], sys.mesh_kvar_coefficients[j],
-                                         theta)
-        slope[..., j] = periodic_spline_slope(sys.mesh_kvar_knots[j],
-                                              sys.mesh_kvar_coefficients[j], theta)
+        f[..., j], slope[..., j] = periodic_spline_eval_slope(
+            sys.mesh_kvar_knots[j], sys.mesh_kvar_coefficients[j], theta)
     return f, slope
 
 
@@ -87,8 +91,9 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
     phi, w = x[..., :nv], x[..., nv:2 * nv]
     q = sys.q0 + sys.omega_nominal * tau + phi
     v = sys.omega_nominal * ratio + w
+    drive_a = None
     if len(sys.drive_dof):
-        vd, _ = drive_motion(sys, q, time)
+        vd, drive_a = drive_motion(sys, q, time)
         v[..., sys.drive_dof] = vd
     lay = _layout(sys)
     d = phi @ sys.mesh_jacobian.T + lay.offset + sys.mesh_drift * tau
@@ -100,8 +105,7 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
         theta = q[..., sys.mesh_cam_dof[j]] - sys.mesh_cam_phase[j]
         knots, coef = sys.mesh_cam_knots[j], sys.mesh_cam_coefficients[j]
         lift, slope[..., j], extra = cam_lift(sys.mesh_cam_scale[j],
-                                              periodic_spline_eval(knots, coef, theta),
-                                              periodic_spline_slope(knots, coef, theta),
+                                              *periodic_spline_eval_slope(knots, coef, theta),
                                               v[..., sys.mesh_cam_dof[j]])
         d[..., j] += lift
         d_back[..., j] += lift
@@ -117,7 +121,35 @@ def kinematics(sys: System, t: np.ndarray | float, x: np.ndarray) -> Kinematic:
         d_back[..., sys.journal_element] += e
         rate[..., sys.journal_element] += e_rate
         rate_back[..., sys.journal_element] += e_rate
-    return Kinematic(q, v, d, d_back, rate, rate_back, slope, ux, uy)
+    return Kinematic(q, v, d, d_back, rate, rate_back, slope, ux, uy, drive_a)
+
+
+def joint_accelerations(sys: System, t, k: Kinematic, f: np.ndarray) -> np.ndarray:
+    """The joints' accelerations d(omega_nom r + w)/dt (..., nv) at samples (t, x) from
+    f(t, x) and the kinematics k there (the drives' from their tables)."""
+    nv = sys.nv
+    _, _, ratio_rate = ramp_clock(sys.ramp, np.asarray(t, float)[..., None])
+    a = f[..., nv:2 * nv] + sys.omega_nominal * ratio_rate
+    if len(sys.drive_dof):
+        a[..., sys.drive_dof] = k.drive_acceleration
+    return a
+
+
+def flank_accelerations(sys: System, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """G a on the drive and back flanks (..., nmesh), m/s^2, from the joints' accelerations
+    a (..., nv): every contact element's d'' but for its cam or journal terms."""
+    return a @ sys.mesh_jacobian.T, a @ sys.mesh_jacobian_back.T
+
+
+def contact_accelerations(sys: System, state: np.ndarray, k: Kinematic, a: np.ndarray
+                          ) -> np.ndarray:
+    """d'' (m/s^2) of every contact element on the flank of ``state`` at samples with the
+    kinematics k and joint accelerations a: G a, plus a cam's term of d(slope * v)/dt,
+    slope * a (slope' by difference; a journal's term is left out)."""
+    acc = select_flank(state, *flank_accelerations(sys, a))
+    for j in _layout(sys).cams:
+        acc[..., j] += k.cam_slope[..., j] * a[..., sys.mesh_cam_dof[j]]
+    return acc
 
 
 def element_accelerations(sys: System, t: float, k: Kinematic, f: np.ndarray
@@ -125,12 +157,7 @@ def element_accelerations(sys: System, t: float, k: Kinematic, f: np.ndarray
     """d'' (m/s^2) of every contact element on its drive and back flanks at (t, x) from f(t, x)
     and the kinematics k there: G a with a the joints' accelerations (the drives' from their
     tables). NaN for elements whose deflection has a cam or journal term (not linear in q)."""
-    nv = sys.nv
-    _, _, ratio_rate = ramp_clock(sys.ramp, np.asarray(float(t)))
-    a = f[nv:2 * nv] + sys.omega_nominal * ratio_rate
-    if len(sys.drive_dof):
-        a[sys.drive_dof] = drive_motion(sys, k.q, float(t))[1]
-    acc, acc_back = sys.mesh_jacobian @ a, sys.mesh_jacobian_back @ a
+    acc, acc_back = flank_accelerations(sys, joint_accelerations(sys, t, k, f))
     nonlinear = sys.mesh_cam_dof >= 0
     if sys.has_journals:
         nonlinear = nonlinear.copy()
@@ -167,7 +194,7 @@ def element_forces(sys: System, state: np.ndarray, k: Kinematic):
     deflection and rate of every contact element (batch; ``state`` broadcasts)."""
     d, rate = k.selected(state)
     f, f_slope = stiffness_factors(sys, k.q)
-    stiffness = sys.mesh_stiffness * f
+    stiffness = sys.mesh_stiffness * f if len(_layout(sys).kvars) else sys.mesh_stiffness
     F = contact_force(state, d, rate, stiffness, sys.mesh_damping, sys.mesh_half_backlash,
                       sys.mesh_law)
     Fs = spring_force(state, d, stiffness, sys.mesh_half_backlash)
