@@ -11,6 +11,7 @@ and the same semantics (see integrate.py's docstring). What differs:
 """
 from __future__ import annotations
 
+import ctypes
 import time as _time
 import warnings
 from dataclasses import asdict
@@ -27,6 +28,9 @@ TOO_SMALL_STEP = "Required step size is less than spacing between numbers."
 FALLBACK_NOTE = ("scipy (the compiled backend's fallback: the mass matrix depends on the "
                  "configuration)")
 _EPS = np.finfo(float).eps
+# kernels.hand_out's callback: T, X, XD, S, E (row 0 on), samples, contact changes
+SINK_CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int32, *[ctypes.c_void_p] * 5, ctypes.c_int64,
+                                 ctypes.c_int64)
 PACK_MEMO = 4           # Systems whose flat buffers are kept (build_system memoises Systems)
 _PACKED: list = []      # (System, F, I), newest last; the System held, so its id stays its
 
@@ -87,22 +91,31 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
     spacing = 0.0 if not settings.output_rate else 1.0 / settings.output_rate
     F, I = packed(sys)
     handed = [0]            # events handed out to the sink
-    key = id(handed)
+    failure = []            # what the sink raised (the loop then stops)
+    x0 = np.ascontiguousarray(sys.initial_state(), dtype=np.float64)
 
-    def take(T, X, XD, S, E):
-        handed[0] += len(E)
-        sink(trajectory_piece(sys, T, X, XD, S, E))
-    kernels.SINKS[key] = take
-    try:
-        (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
-         segments, tally) = kernels.integrate(
-            F, I, np.ascontiguousarray(sys.initial_state(), dtype=np.float64),
-            float(t_start), float(t_end), float(rtol), float(atol), float(settings.max_step),
-            float(h_hyst), float(settings.step_cap_fraction), int(settings.chatter_limit),
-            float(settings.chatter_window), int(settings.max_steps), float(spacing), abort,
-            progress, int(chunk_rows) if sink is not None else 0, key)
-    finally:
-        del kernels.SINKS[key]
+    def take(T, X, XD, S, E, rows, nev):
+        try:
+            handed[0] += nev
+            sink(trajectory_piece(sys, rows_at(T, (rows,), ctypes.c_double),
+                                  rows_at(X, (rows, len(x0)), ctypes.c_double),
+                                  rows_at(XD, (rows, len(x0)), ctypes.c_double),
+                                  rows_at(S, (rows, sys.nmesh), ctypes.c_int8),
+                                  rows_at(E, (nev, 5), ctypes.c_double)))
+        except BaseException as exc:           # a C callback cannot raise
+            failure.append(exc)
+            return 1
+        return 0
+    callback = SINK_CALLBACK(take)             # kept alive until the loop returns
+    (T, X, XD, S, nrec, E, nev, status, fail_t, fail_index, fail_mesh, nsteps, nfev,
+     segments, tally) = kernels.integrate(
+        F, I, x0, float(t_start), float(t_end), float(rtol), float(atol),
+        float(settings.max_step), float(h_hyst), float(settings.step_cap_fraction),
+        int(settings.chatter_limit), float(settings.chatter_window), int(settings.max_steps),
+        float(spacing), abort, progress, int(chunk_rows) if sink is not None else 0,
+        ctypes.cast(callback, ctypes.c_void_p).value)
+    if failure:
+        raise failure[0]
     if status == kernels.INITIAL_NON_FINITE:
         raise EngineModelError(f"the initial state gives a non-finite acceleration "
                                f"(joint '{sys.joint_names[fail_index]}')")
@@ -138,6 +151,15 @@ def integrate_compiled(sys: System, t_start: float, t_end: float, settings: Solv
     piece.status = 0 if status == kernels.OK else -1
     piece.message, piece.failed_mesh, piece.stats = message, failed_mesh, stats
     return piece
+
+
+def rows_at(address: int | None, shape: tuple, ctype) -> np.ndarray:
+    """A C-ordered array of ``shape`` and ``ctype`` viewing memory at ``address`` (one of
+    the loop's buffers: valid during the callback only)."""
+    size = int(np.prod(shape))
+    if size == 0:
+        return np.zeros(shape, np.dtype(ctype))
+    return np.ctypeslib.as_array((ctype * size).from_address(address)).reshape(shape)
 
 
 def trajectory_piece(sys: System, T, X, XD, S, E) -> Trajectory:

@@ -32,7 +32,8 @@ import hashlib
 from pathlib import Path
 
 import numpy as np
-from numba import njit, objmode, types
+from llvmlite import ir
+from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 from scipy.integrate._ivp import dop853_coefficients as _dop
@@ -993,28 +994,38 @@ def record_event(E, n, t, j, old, new, rate):
     return E, n + 1
 
 
-SINKS: dict = {}     # key -> callable(t, x, xdot, state, events): where hand_out gives chunks
-
-
-def take_chunk(key, T, X, XD, S, E):
-    """Plain Python, called from the compiled loop (objmode): the sink may keep copies only."""
-    SINKS[key](T, X, XD, S, E)
+@intrinsic
+def call_sink(typingctx, address, T, X, XD, S, E, n, nev):
+    """Call the C function at ``address`` (int32 f(double *T, double *X, double *XD,
+    int8 *S, double *E, int64 n, int64 nev): C-contiguous rows from 0) and return its
+    result. The address is an argument, not a constant: the function stays cacheable, and
+    no object-mode block is compiled in each process (a Python callback, ctypes, takes the
+    GIL itself)."""
+    def codegen(context, builder, signature, args):
+        byte_ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.IntType(32), [byte_ptr] * 5 + [ir.IntType(64)] * 2)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        data = [builder.bitcast(context.make_array(ty)(context, builder, value=v).data,
+                                byte_ptr)
+                for ty, v in zip(signature.args[1:6], args[1:6])]
+        return builder.call(fn, data + [args[6], args[7]])
+    return types.int32(address, T, X, XD, S, E, n, nev), codegen
 
 
 @njit(cache=True, error_model="numpy")
-def hand_out(key, T, X, XD, S, n, E, nev):
-    """Give samples 0 .. n-2 and every event to the sink ``key``; the last sample stays (as
-    row 0): the decimation compares with it, so a chunked run keeps what an unchunked keeps.
-    Returns the new counts (1 sample, 0 events)."""
-    with objmode():
-        take_chunk(key, T[:n - 1], X[:n - 1], XD[:n - 1], S[:n - 1], E[:nev])
+def hand_out(sink, T, X, XD, S, n, E, nev):
+    """Give samples 0 .. n-2 and every event to the C callback at address ``sink``
+    (call_sink); the last sample stays (as row 0): the decimation compares with it, so a
+    chunked run keeps what an unchunked keeps. Returns the new counts (1 sample, 0 events)
+    and the callback's result (non-zero: it failed, the loop stops)."""
+    failed = call_sink(sink, T, X, XD, S, E, n - 1, nev)
     T[0] = T[n - 1]
     for c in range(X.shape[1]):
         X[0, c] = X[n - 1, c]
         XD[0, c] = XD[n - 1, c]
     for c in range(S.shape[1]):
         S[0, c] = S[n - 1, c]
-    return np.int64(1), np.int64(0)
+    return np.int64(1), np.int64(0), failed != 0
 
 
 @njit(cache=True, error_model="numpy")
@@ -1039,7 +1050,7 @@ def unscalable_derivative(f, y, nv, rtol, atol):
 @njit(cache=True, error_model="numpy", nogil=True)
 def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fraction,
               chatter_limit, chatter_window, max_steps, spacing, abort, progress, chunk=0,
-              sink=-1):
+              sink=0):
     """integrate.integrate in one compiled loop. Returns the recorded samples (buffers and
     their count), the events (t, mesh, from, to, rate; buffer and count), the status, the
     failure's time and index (a mesh for CHATTER, else a joint), the mesh that chattered
@@ -1047,8 +1058,9 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
     (TALLY_NAMES). ``abort[0]`` set to non-zero by another thread ends the loop before its
     next step with ABORTED; ``progress[0]`` is the time reached, written beside that check
     (a progress bar's thread reads it). ``chunk`` > 0: before a step that could fill
-    ``chunk`` samples, the buffers go to SINKS[sink] (hand_out) and the loop goes on with
-    the same state: the results do not depend on it."""
+    ``chunk`` samples, the buffers go to the C callback at address ``sink`` (hand_out) and
+    the loop goes on with the same state: the results do not depend on it; a callback that
+    fails ends the loop with ABORTED."""
     F = borrowed(F_in)                         # the caller owns F_in and I_in
     I = borrowed(I_in)
     nv = I[NV]
@@ -1133,7 +1145,11 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             running = False
     while running:
         if chunk > 0 and nrec + 2 >= chunk:    # a step records at most 2 samples
-            nrec, nev = hand_out(sink, T, X, XD, S, nrec, E, nev)
+            nrec, nev, failed = hand_out(sink, T, X, XD, S, nrec, E, nev)
+            if failed:                         # the sink raised: integrator.py re-raises
+                status = ABORTED
+                fail_t = t
+                break
         if nsteps >= max_steps:
             status = MAX_STEPS
             break
