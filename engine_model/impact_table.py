@@ -39,10 +39,11 @@ def impact_table(run: Run, arct: float, window: tuple[float, float] | None = Non
     return table
 
 
-def join_tables(a: dict, b: dict) -> dict:
-    """Rows of ``b`` after those of ``a`` (later impacts: time order is kept)."""
-    return {**{name: np.concatenate([a[name], b[name]]) for name in IMPACT_COLUMNS},
-            "arct": b["arct"]}
+def join_tables(first: dict, *rest: dict) -> dict:
+    """The rows of the tables one after another (later impacts: time order is kept)."""
+    tables = (first, *rest)
+    return {**{name: np.concatenate([t[name] for t in tables]) for name in IMPACT_COLUMNS},
+            "arct": tables[-1]["arct"]}
 
 
 def cycle_windows(window, cycles) -> list[tuple[float, float]]:

@@ -40,7 +40,8 @@ def tail_from(run: Run, t0: float) -> Run:
     i = max(int(np.searchsorted(run.t, t0, side="right")) - 1, 0)
     i = int(np.searchsorted(run.t, run.t[i], side="left"))
     keep = run.event_t >= run.t[i]
-    return dataclasses.replace(run, **{name: getattr(run, name)[i:]
+    # copies: a view would keep the whole of ``run`` alive until the next piece
+    return dataclasses.replace(run, **{name: getattr(run, name)[i:].copy()
                                        for name in sample_fields(run)},
                                **{name: getattr(run, name)[keep] for name in EVENT_SERIES})
 
@@ -49,19 +50,27 @@ class OnTheFlyMetrics:
     """The impact table and the energy balance of a run given piece by piece. The impacts
     starting before (end of the samples so far) - ARCT are final: their impulse window and
     the contact's end (if it is shorter) lie in the samples seen. ``tail`` keeps the samples
-    from the last sample before that time on."""
+    from the last sample before that time on. The table's rows are kept as the pieces made
+    them and joined once, in ``table``."""
 
     def __init__(self, arct: float):
         self.arct = float(arct)
-        self.table = empty_table(arct)
+        self.parts = [empty_table(arct)]
         self.tail = None
         self.done = -np.inf        # impacts before this time are in the table
         self.first = None          # energy, work and dissipation at the first sample
         self.balance_max = 0.0     # J: largest |energy balance error| so far
 
     def __repr__(self) -> str:
-        return (f"OnTheFlyMetrics({len(self.table['impact_time'])} impacts up to "
-                f"t = {self.done:.6g} s)")
+        impacts = sum(len(part["impact_time"]) for part in self.parts)
+        return f"OnTheFlyMetrics({impacts} impacts up to t = {self.done:.6g} s)"
+
+    @property
+    def table(self) -> dict:
+        """The impact table so far (the parts joined; one copy, made when asked)."""
+        if len(self.parts) > 1:
+            self.parts = [join_tables(*self.parts)]
+        return self.parts[0]
 
     def add(self, piece: Run, final: bool = False) -> dict:
         """Take the next piece; returns the rows it made final (an impact table)."""
@@ -79,7 +88,7 @@ class OnTheFlyMetrics:
         rows = empty_table(self.arct)
         if upto > start:
             rows = impact_table(run, self.arct, window=(start, upto))
-            self.table = join_tables(self.table, rows)
+            self.parts.append(rows)
             self.done = upto
         self.tail = tail_from(run, max(self.done, float(run.t[0])))
         return rows
