@@ -22,7 +22,10 @@ from .results import EVENT_SERIES, StreamedRunFile, sample_fields
 from .run import Run
 from .simulate import simulate
 
-CHUNK_ROWS = 1024     # samples per chunk: the reference engine ran in 44 MB, 92 MB with 4096
+# samples per chunk: the reference engine's 100 cycles peaked 11 MB lower with 256 than with
+# 1024 (a chunk's Run and its temporaries, and the heap they fragment), in the same time
+CHUNK_ROWS = 256
+JOIN_PARTS = 64       # impact-table parts joined into one (a part's arrays cost ~1 kB each)
 
 
 def join_runs(a: Run, b: Run) -> Run:
@@ -51,7 +54,8 @@ class OnTheFlyMetrics:
     starting before (end of the samples so far) - ARCT are final: their impulse window and
     the contact's end (if it is shorter) lie in the samples seen. ``tail`` keeps the samples
     from the last sample before that time on. The table's rows are kept as the pieces made
-    them and joined once, in ``table``."""
+    them and joined every JOIN_PARTS pieces and in ``table`` (not the whole table copied
+    at every piece)."""
 
     def __init__(self, arct: float):
         self.arct = float(arct)
@@ -89,6 +93,8 @@ class OnTheFlyMetrics:
         if upto > start:
             rows = impact_table(run, self.arct, window=(start, upto))
             self.parts.append(rows)
+            if len(self.parts) >= JOIN_PARTS:
+                self.parts = [join_tables(*self.parts)]
             self.done = upto
         self.tail = tail_from(run, max(self.done, float(run.t[0])))
         return rows

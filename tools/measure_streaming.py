@@ -1,7 +1,7 @@
 """The measurements of docs/performance.md (issue 18): long runs in bounded memory, bytes per
 case file, and the scheduler overhead per case on a local Dask cluster of 2 workers.
 
-    python tools/measure_streaming.py memory 100 [--keep decimated] [--chunk-rows 1024]
+    python tools/measure_streaming.py memory 100 [--keep decimated] [--chunk-rows 256]
     python tools/measure_streaming.py casefile [--keep decimated]
     python tools/measure_streaming.py dask [--cases 24]
 
@@ -28,9 +28,10 @@ def peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def memory(cycles: float, keep: str, chunk_rows: int, folder: Path) -> str:
+def memory(cycles: float, keep: str, chunk_rows: int | None, folder: Path) -> str:
     import engine_model as em
-    from engine_model.streaming import simulate_to_file
+    from engine_model.streaming import CHUNK_ROWS, simulate_to_file
+    chunk_rows = CHUNK_ROWS if chunk_rows is None else chunk_rows
     model = em.load_model(ENGINE)
     em.simulate(model, 1e-6, speed_rpm=1200, check=False)      # the compiled loop loaded
     before = peak_mb()
@@ -77,7 +78,8 @@ def main() -> None:
     parser.add_argument("what", choices=["memory", "casefile", "dask"])
     parser.add_argument("cycles", nargs="?", type=float, default=10.0)
     parser.add_argument("--keep", default="decimated")
-    parser.add_argument("--chunk-rows", type=int, default=1024)
+    parser.add_argument("--chunk-rows", type=int, default=None,
+                        help="samples per chunk (default: streaming.CHUNK_ROWS)")
     parser.add_argument("--cases", type=int, default=24)
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp(prefix="engine-model-measure-"))
