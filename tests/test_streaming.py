@@ -81,6 +81,34 @@ def test_the_decimating_recorder_keeps_the_same_samples_in_chunks(idler):
     assert np.array_equal(np.concatenate([p.x for p in pieces + [tail]]), whole.x)
 
 
+def test_a_chunked_compiled_run_compiles_nothing_more(idler):
+    """The compiled loop gives its chunks to a C callback whose address is an argument
+    (kernels.hand_out): a chunked run uses the loop an unchunked run compiled or loaded
+    from the cache. An object-mode block there compiled at its first call in every
+    process (numba emits a "numba:compile" event for it): about 19 MB and 0.85 s."""
+    from numba.core import event
+    em.simulate(idler, 1e-4, backend="compiled")
+    pieces = []
+    with event.install_recorder("numba:compile") as compiled:
+        em.simulate(idler, T_END, backend="compiled", sink=pieces.append, chunk_rows=16)
+    assert len(pieces) > 20
+    assert compiled.buffer == []
+
+
+def test_a_sink_that_raises_ends_the_compiled_loop_with_its_error(idler):
+    """A C callback cannot raise: the loop stops at the chunk the sink failed on, and
+    the error comes out of simulate as the sink raised it."""
+    pieces = []
+
+    def fail_third(piece):
+        pieces.append(piece)
+        if len(pieces) == 3:
+            raise KeyError("the third piece")
+    with pytest.raises(KeyError, match="the third piece"):
+        em.simulate(idler, T_END, backend="compiled", sink=fail_third, chunk_rows=16)
+    assert len(pieces) == 3
+
+
 @pytest.mark.parametrize("backend", ["scipy", "compiled"])
 def test_the_streamed_file_holds_the_run(idler, tmp_path, backend):
     """The file holds every series of the pieces the run gave (bit for bit) and the run's
