@@ -25,7 +25,7 @@ from .simulate import simulate
 # samples per chunk: the reference engine's 100 cycles peaked 11 MB lower with 256 than with
 # 1024 (a chunk's Run and its temporaries, and the heap they fragment), in the same time
 CHUNK_ROWS = 256
-JOIN_PARTS = 64       # impact-table parts joined into one (a part's arrays cost ~1 kB each)
+JOIN_PARTS = 64       # impact-table pieces joined into one block (a piece's objects: ~1 kB)
 
 
 def join_runs(a: Run, b: Run) -> Run:
@@ -54,27 +54,27 @@ class OnTheFlyMetrics:
     starting before (end of the samples so far) - ARCT are final: their impulse window and
     the contact's end (if it is shorter) lie in the samples seen. ``tail`` keeps the samples
     from the last sample before that time on. The table's rows are kept as the pieces made
-    them and joined every JOIN_PARTS pieces and in ``table`` (not the whole table copied
-    at every piece)."""
+    them, every JOIN_PARTS of those joined into a block, and the blocks joined in ``table``
+    (each row is copied twice, not the whole table at every piece)."""
 
     def __init__(self, arct: float):
         self.arct = float(arct)
-        self.parts = [empty_table(arct)]
+        self.blocks = [empty_table(arct)]
+        self.parts = []
         self.tail = None
         self.done = -np.inf        # impacts before this time are in the table
         self.first = None          # energy, work and dissipation at the first sample
         self.balance_max = 0.0     # J: largest |energy balance error| so far
 
     def __repr__(self) -> str:
-        impacts = sum(len(part["impact_time"]) for part in self.parts)
+        impacts = sum(len(part["impact_time"]) for part in self.blocks + self.parts)
         return f"OnTheFlyMetrics({impacts} impacts up to t = {self.done:.6g} s)"
 
     @property
     def table(self) -> dict:
-        """The impact table so far (the parts joined; one copy, made when asked)."""
-        if len(self.parts) > 1:
-            self.parts = [join_tables(*self.parts)]
-        return self.parts[0]
+        """The impact table so far (joined when asked)."""
+        self.blocks, self.parts = [join_tables(*self.blocks, *self.parts)], []
+        return self.blocks[0]
 
     def add(self, piece: Run, final: bool = False) -> dict:
         """Take the next piece; returns the rows it made final (an impact table)."""
@@ -93,8 +93,9 @@ class OnTheFlyMetrics:
         if upto > start:
             rows = impact_table(run, self.arct, window=(start, upto))
             self.parts.append(rows)
-            if len(self.parts) >= JOIN_PARTS:
-                self.parts = [join_tables(*self.parts)]
+            if len(self.parts) == JOIN_PARTS:
+                self.blocks.append(join_tables(*self.parts))
+                self.parts = []
             self.done = upto
         self.tail = tail_from(run, max(self.done, float(run.t[0])))
         return rows

@@ -16,7 +16,8 @@ import engine_model as em
 from engine_model.impact_table import impact_table
 from engine_model.integrate import SolverSettings, integrate
 from engine_model.rattle import impact_impulse
-from engine_model.results import INCOMPLETE, load_impacts
+from engine_model import streaming
+from engine_model.results import IMPACT_COLUMNS, INCOMPLETE, load_impacts
 from engine_model.streaming import simulate_to_file
 from engine_model.system import build_system
 
@@ -155,6 +156,29 @@ def test_metrics_on_the_fly_equal_those_of_the_whole_run(idler, tmp_path):
         # the same formula on the same samples, piece by piece
         assert out.metrics["energy"]["balance_error_max"] == balance
         assert em.load_run(out.path).meta["metrics"] == out.metrics
+
+
+def test_the_impact_table_joined_in_blocks_holds_every_row_in_order(idler, monkeypatch):
+    """OnTheFlyMetrics joins the rows of every JOIN_PARTS pieces into a block (3 here: the
+    run's 35 pieces make blocks): its table, asked for once in the middle of the run (with
+    blocks and rows not yet in one) and at the end, is the rows the pieces made, all of
+    them, in order, and so in time order."""
+    monkeypatch.setattr(streaming, "JOIN_PARTS", 3)
+    metrics = streaming.OnTheFlyMetrics(0.2e-3)
+    made, middle = [], []
+
+    def take(piece):
+        made.append(metrics.add(piece))
+        if not middle and len(metrics.blocks) > 2 and any(
+                len(rows["impact_time"]) for rows in metrics.parts):
+            middle.append((metrics.table, len(made)))
+    final = em.simulate(idler, T_END, backend="compiled", chunk_rows=16, sink=take)
+    made.append(metrics.add(final, final=True))
+    assert middle and len(metrics.blocks) > 3
+    for table, n in (middle[0], (metrics.table, len(made))):
+        for name in IMPACT_COLUMNS:
+            assert np.array_equal(table[name], np.concatenate([r[name] for r in made[:n]]))
+    assert len(table["impact_time"]) > 5 and np.all(np.diff(table["impact_time"]) >= 0)
 
 
 def test_a_decimated_file_keeps_one_sample_per_interval_and_every_contact_change(idler,
