@@ -22,7 +22,10 @@ from .results import EVENT_SERIES, StreamedRunFile, sample_fields
 from .run import Run
 from .simulate import simulate
 
-CHUNK_ROWS = 1024     # samples per chunk: the reference engine ran in 44 MB, 92 MB with 4096
+# samples per chunk: the reference engine's 100 cycles peaked 11 MB lower with 256 than with
+# 1024 (a chunk's Run and its temporaries, and the heap they fragment), in the same time
+CHUNK_ROWS = 256
+JOIN_PARTS = 64       # impact-table pieces joined into one block (a piece's objects: ~1 kB)
 
 
 def join_runs(a: Run, b: Run) -> Run:
@@ -40,7 +43,8 @@ def tail_from(run: Run, t0: float) -> Run:
     i = max(int(np.searchsorted(run.t, t0, side="right")) - 1, 0)
     i = int(np.searchsorted(run.t, run.t[i], side="left"))
     keep = run.event_t >= run.t[i]
-    return dataclasses.replace(run, **{name: getattr(run, name)[i:]
+    # copies: a view would keep the whole of ``run`` alive until the next piece
+    return dataclasses.replace(run, **{name: getattr(run, name)[i:].copy()
                                        for name in sample_fields(run)},
                                **{name: getattr(run, name)[keep] for name in EVENT_SERIES})
 
@@ -49,19 +53,28 @@ class OnTheFlyMetrics:
     """The impact table and the energy balance of a run given piece by piece. The impacts
     starting before (end of the samples so far) - ARCT are final: their impulse window and
     the contact's end (if it is shorter) lie in the samples seen. ``tail`` keeps the samples
-    from the last sample before that time on."""
+    from the last sample before that time on. The table's rows are kept as the pieces made
+    them, every JOIN_PARTS of those joined into a block, and the blocks joined in ``table``
+    (each row is copied twice, not the whole table at every piece)."""
 
     def __init__(self, arct: float):
         self.arct = float(arct)
-        self.table = empty_table(arct)
+        self.blocks = [empty_table(arct)]
+        self.parts = []
         self.tail = None
         self.done = -np.inf        # impacts before this time are in the table
         self.first = None          # energy, work and dissipation at the first sample
         self.balance_max = 0.0     # J: largest |energy balance error| so far
 
     def __repr__(self) -> str:
-        return (f"OnTheFlyMetrics({len(self.table['impact_time'])} impacts up to "
-                f"t = {self.done:.6g} s)")
+        impacts = sum(len(part["impact_time"]) for part in self.blocks + self.parts)
+        return f"OnTheFlyMetrics({impacts} impacts up to t = {self.done:.6g} s)"
+
+    @property
+    def table(self) -> dict:
+        """The impact table so far (joined when asked)."""
+        self.blocks, self.parts = [join_tables(*self.blocks, *self.parts)], []
+        return self.blocks[0]
 
     def add(self, piece: Run, final: bool = False) -> dict:
         """Take the next piece; returns the rows it made final (an impact table)."""
@@ -79,7 +92,10 @@ class OnTheFlyMetrics:
         rows = empty_table(self.arct)
         if upto > start:
             rows = impact_table(run, self.arct, window=(start, upto))
-            self.table = join_tables(self.table, rows)
+            self.parts.append(rows)
+            if len(self.parts) == JOIN_PARTS:
+                self.blocks.append(join_tables(*self.parts))
+                self.parts = []
             self.done = upto
         self.tail = tail_from(run, max(self.done, float(run.t[0])))
         return rows
