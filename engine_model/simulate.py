@@ -42,7 +42,8 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
              duration: float | None = None, cycles: float | None = None, settle: float = 0.0,
              window: tuple[float, float] | None = None, record: str = "all",
               initial: str = "file", time_limit: float | None = None, progress=False,
-              sink=None, chunk_rows: int = 4096, keep: str = "full", **settings) -> Run:
+              sink=None, chunk_rows: int = 4096, keep: str = "full",
+             keep_rate: float | None = None, **settings) -> Run:
     """Integrate ``model`` from ``t_start`` to ``t_end`` (s) and return a Run.
 
     For engine models (one drive): ``speed_rpm`` runs the drive at that speed (its {rpm}
@@ -79,9 +80,10 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     does not depend on it (engine_model/streaming.py writes a long run to a file with it).
 
     ``keep`` (results.KEEPS): "full" (the default) computes every output at every sample;
-    "decimated" or "metrics" the potential energy and the load torques only at the samples
-    a file of that keep keeps (results.kept_samples at results.DECIMATED_RATE; NaN at the
-    others), for a caller that writes such a file (save_run or run_image with that keep).
+    "decimated" or "metrics" the energies and the load torques only at the samples a file
+    of that keep keeps (results.kept_samples at ``keep_rate``, samples/s, default
+    results.DECIMATED_RATE; NaN at the others), for a caller that writes such a file
+    (save_run or run_image with that keep and rate).
     """
     from .errors import EngineModelError, SolverError
     if time_limit is not None and (isinstance(time_limit, bool) or not (
@@ -133,7 +135,7 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     if sink is not None and record != "all":
         raise EngineModelError("a sink receives every sample: record must be 'all'")
     from .results import check_keep
-    check_keep(keep, None)
+    check_keep(keep, keep_rate)
     if sink is not None and keep != "full":
         raise EngineModelError("a sink receives every sample: keep must be 'full'")
     if run_up is not None:
@@ -162,7 +164,7 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
                         f"{traj.stats['aborted_at']:.9g} s")
     if record == "window" and window is not None:
         traj = trim(traj, window[0])
-    run = assemble_run(model, sys, traj, keep)
+    run = assemble_run(model, sys, traj, keep, keep_rate)
     run.meta["window"] = list(window) if window else [float(t_start), float(t_end)]
     run.meta["speed_rpm"] = model.speed_rpm if run_up is None else None
     if run_up is not None:

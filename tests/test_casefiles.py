@@ -183,6 +183,49 @@ def test_a_bad_keep_is_refused(tmp_path):
                                                               .iterdir())
 
 
+def test_a_lower_keep_rate_keeps_fewer_samples_and_the_same_summary(small, tmp_path):
+    """keep_rate (samples/s) bounds the trajectory of a decimated case (its size grows with
+    the measured cycles at the default 2000/s); the summary comes from the impact table,
+    made from every sample, so it is the default rate's bit for bit."""
+    from engine_model.cli import main
+    from engine_model.results import kept_samples
+    out_small, small_df = small
+    out = tmp_path / "slow"
+    rate = 400.0
+    df = sweep(IDLER, phases=PHASES, out=out, workers=1, solver={"keep_rate": rate}, **SHORT)
+    assert not set(df["case_id"]) & set(small_df["case_id"])     # other files, other ids
+    for column in METRIC_COLUMNS:
+        assert list(df[column]) == list(small_df[column]), column
+    for _, row in df.iterrows():
+        kept = em.load_run(out / row["file"])
+        assert kept.meta["keep"] == "decimated" and kept.meta["keep_rate"] == rate
+        model = em.load_model(IDLER).with_load_phase("T1", row["phase_T1"])
+        full = em.simulate(model, SHORT["t_end"], window=SHORT["window"], record="window")
+        rows = kept_samples(full.t, "decimated", rate)
+        np.testing.assert_array_equal(kept.t, full.t[rows])
+        np.testing.assert_array_equal(kept.velocities, full.velocities[rows])
+        assert len(kept.t) <= rate * (kept.t[-1] - kept.t[0]) + 2
+    cli = tmp_path / "cli"
+    result = CliRunner().invoke(main, ["sweep", str(IDLER), "--phase", "T1=0", "--t-end",
+                                       "0.03", "--keep-rate", "400", "--workers", "1", "-o",
+                                       str(cli)])
+    assert result.exit_code == 0, result.output
+    files = list((cli / "cases").glob("*.h5"))
+    assert len(files) == 1 and em.load_run(files[0]).meta["keep_rate"] == rate
+
+
+@pytest.mark.parametrize("solver, message", [
+    ({"keep_rate": 0.0}, "keep_rate must be > 0 samples/s, got 0.0"),
+    ({"keep_rate": "fast"}, "keep_rate must be > 0 samples/s, got 'fast'"),
+    ({"keep": "full", "keep_rate": 100.0}, "keep_rate applies to keep 'decimated' only, not "
+                                           "'full'")])
+def test_a_bad_keep_rate_is_refused(solver, message, tmp_path):
+    with pytest.raises(SweepError, match="^" + message.replace("(", r"\(") + "$"):
+        sweep(IDLER, phases=PHASES, out=tmp_path / "x", solver=solver, **SHORT)
+    assert not (tmp_path / "x" / "cases").exists() or not any((tmp_path / "x" / "cases")
+                                                              .iterdir())
+
+
 @pytest.mark.parametrize("keep", ["decimated", "metrics"])
 def test_a_run_for_a_small_file_has_the_energies_and_loads_of_its_kept_samples(keep):
     """simulate(keep=...) computes the energies and load torques only at the samples a file

@@ -19,6 +19,9 @@ keep_option = click.option(
     help="Samples case files keep: 2000 per second (decimated), every one (full), or the "
          "first and last (metrics); always the contact changes, the impacts and the metrics "
          "[default: decimated].")
+keep_rate_option = click.option(
+    "--keep-rate", type=float, default=None,
+    help="Samples per second a decimated case file keeps [default: 2000].")
 
 
 @click.command("sweep")
@@ -70,14 +73,15 @@ keep_option = click.option(
               help="What case files keep: the measured window, or also the settling part "
                    "[default: window].")
 @keep_option
+@keep_rate_option
 @click.option("--progress/--no-progress", default=None,
               help="Progress bar on stderr [default: when stderr is a terminal].")
 @click.option("--allow-outside", is_flag=True,
               help="Let the model reference files outside its folder tree.")
 def sweep(model, phases, speed, t_end, varies, samples, seed, cycles, ci, max_cycles, settle,
           window, out, workers, scheduler, case_timeout, max_retries, retry_failed, arct,
-          v_min, f_min, rtol, atol, method, max_step, backend, record, keep, progress,
-          allow_outside) -> None:
+          v_min, f_min, rtol, atol, method, max_step, backend, record, keep, keep_rate,
+          progress, allow_outside) -> None:
     """Simulate MODEL over a grid of load phases (and engine speeds) into OUT, and summarise
     the impact impulse of each case (OUT/summary.parquet, .csv). Re-running resumes."""
     from ..sweep import (AllCasesFailed, SweepInterrupted, SweepWarning, parse_phase_option,
@@ -89,7 +93,8 @@ def sweep(model, phases, speed, t_end, varies, samples, seed, cycles, ci, max_cy
     vary = vary_option(varies)
     solver = {k: v for k, v in dict(rtol=rtol, atol=atol, method=method,
                                    max_step=max_step, backend=backend,
-                                   record=record, keep=keep).items() if v is not None}
+                                   record=record, keep=keep,
+                                   keep_rate=keep_rate).items() if v is not None}
     started = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SweepWarning)     # said below, as an error
@@ -224,12 +229,13 @@ def study() -> None:
 @click.option("--record", type=click.Choice(["window", "all"]), default=None,
               help="What case files keep [default: window: the measured cycles].")
 @keep_option
+@keep_rate_option
 @click.option("--rtol", type=float, default=None)
 @click.option("--progress/--no-progress", default=None)
 @click.option("--allow-outside", is_flag=True)
 def fip_phasing(model, speeds, phases, load, cycles, ci, max_cycles, varies, samples, seed,
-                settle, out, workers, scheduler, backend, record, keep, rtol, progress,
-                allow_outside) -> None:
+                settle, out, workers, scheduler, backend, record, keep, keep_rate, rtol,
+                progress, allow_outside) -> None:
     """Speeds x FIP phases of MODEL, rated by total impact impulse: summary, charts
     (per speed, summed and normalised over speeds, heat map) and a verdict with the 95 %
     intervals (which phases cannot be told apart) and, with --vary distributions, the
@@ -238,7 +244,7 @@ def fip_phasing(model, speeds, phases, load, cycles, ci, max_cycles, varies, sam
     from ..sweep import parse_values
     from ..sweep.plan import parse_cycles
     solver = {k: v for k, v in dict(backend=backend, record=record, keep=keep,
-                                    rtol=rtol).items() if v is not None}
+                                    keep_rate=keep_rate, rtol=rtol).items() if v is not None}
     started = time.perf_counter()
     result = run_study(model, parse_values(speeds, "--speeds"), parse_values(phases, "--phases"),
                        out=out, load=load, cycles=parse_cycles(cycles), settle=settle,

@@ -203,6 +203,7 @@ def solver_settings(solver: dict | None) -> dict:
     backend = solver.pop("backend", "auto")
     record = solver.pop("record", "window")
     keep = solver.pop("keep", "decimated")      # what a case file keeps (results.KEEPS)
+    keep_rate = solver.pop("keep_rate", None)   # samples/s of a decimated case file
     unknown = sorted(set(solver) - set(SOLVER_KEYS))
     if unknown:
         raise SweepError(f"unknown solver setting(s) {', '.join(unknown)}; valid: "
@@ -213,6 +214,12 @@ def solver_settings(solver: dict | None) -> dict:
         raise SweepError(f"unknown record '{record}'; choose one of {', '.join(RECORDS)}")
     if keep not in KEEPS:
         raise SweepError(f"unknown keep '{keep}'; choose one of {', '.join(KEEPS)}")
+    if keep_rate is not None:
+        if keep != "decimated":
+            raise SweepError(f"keep_rate applies to keep 'decimated' only, not '{keep}'")
+        if (isinstance(keep_rate, bool) or not isinstance(keep_rate, (int, float))
+                or not 0 < keep_rate < np.inf):
+            raise SweepError(f"keep_rate must be > 0 samples/s, got {keep_rate!r}")
     settings = SolverSettings(**solver)
     settings.check()
     out = {k: v for k, v in dataclasses.asdict(settings).items() if k in SOLVER_KEYS}
@@ -221,6 +228,8 @@ def solver_settings(solver: dict | None) -> dict:
     out["backend"] = resolve_backend(backend, settings.method)
     out["record"] = record
     out["keep"] = keep
+    if keep_rate is not None:       # only when given: the case ids of other sweeps stay
+        out["keep_rate"] = float(keep_rate)
     return out
 
 

@@ -221,7 +221,8 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
         run = dataclasses.replace(run, meta={**run.meta, "sweep_case": case_meta})
         # as the file stores it (JSON): the driver need not open the file to read it back
         record["case_meta"] = json.loads(json.dumps(case_meta))
-        data = run_image(run, keep=keep, impacts=table, finish=seal_written)
+        data = run_image(run, keep=keep, output_rate=options.get("keep_rate"), impacts=table,
+                         finish=seal_written)
         record.update(status="ok" if run.status == 0 else "failed",
                       message="" if run.status == 0 else run.message, h5=data)
     except InputsChanged as exc:
