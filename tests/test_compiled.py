@@ -256,11 +256,16 @@ def test_compiled_right_hand_side_equals_the_batch_path(tree, make):
         assert kernels.rhs(F, I, state, t, x, got, w) == -1
         np.testing.assert_allclose(got, expected, rtol=1e-12,
                                    atol=1e-12 * np.abs(expected).max())
+        # the loop's shortcut after an rhs at the same (t, x) (the acting flanks are taken
+        # from what rhs left in w): the same arithmetic, so bit for bit kinematics'
+        reused = np.zeros((4, sys_.nmesh))
+        kernels.kinematics_after_rhs(F, I, state, t, x, w, reused)
         k = kinematics(sys_, t, x)
         out = np.zeros((4, sys_.nmesh))
         kernels.kinematics(F, I, t, x, w, out)
         for row, ref in zip(out, (k.d, k.d_back, k.rate, k.rate_back)):
             np.testing.assert_allclose(row, ref, rtol=1e-13, atol=1e-16)
+        np.testing.assert_array_equal(reused, out)
 
 
 def test_compiled_tables_equal_the_spline_bit_for_bit():

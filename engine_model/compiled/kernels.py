@@ -317,6 +317,24 @@ def kinematics(F, I, t, x, w, out):
 
 
 @njit(cache=True, error_model="numpy")
+def kinematics_after_rhs(F, I, state, t, x, w, out):
+    """`kinematics` at (t, x) right after ``rhs(F, I, state, t, x, ., w)``, bit for bit:
+    that evaluation left W_Q, W_V (joint_motion at t, x) and each element's acting flank's
+    deflection and rate (W_D, W_R, element_motion) in w, from the same arithmetic on the
+    same arguments, so only the other flank is computed."""
+    tau = clock(F, I, t)[0]
+    o = mesh_fields(I)
+    for j in range(I[NMESH]):
+        back = state[j] < 0                    # the flank rhs evaluated (element_motion)
+        acting = 1 if back else 0
+        out[acting, j] = w[W_D, j]
+        out[2 + acting, j] = w[W_R, j]
+        d, r, _, _, _, _, _ = element_motion(F, I, o, j, not back, tau, x, w)
+        out[1 - acting, j] = d
+        out[3 - acting, j] = r
+
+
+@njit(cache=True, error_model="numpy")
 def element_accelerations(F, I, w, out):
     """out[0] d'', out[1] d''_back of every element from the joint accelerations W_A of the
     last rhs (rhs.py `element_accelerations`); NaN where a cam or journal term makes d
@@ -1181,8 +1199,12 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             break
         prev = cur
         cur = 1 - cur
-        kinematics(F, I, t, y, w, kin[cur])
-        element_accelerations(F, I, w, acc[cur])   # W_A: the step's last rhs, at (t, y)
+        # the step's last rhs was at (t_old + h, y): t unless t_old + h - t_old rounds
+        if t_old + h == t:
+            kinematics_after_rhs(F, I, state, t, y, w, kin[cur])
+        else:
+            kinematics(F, I, t, y, w, kin[cur])
+        element_accelerations(F, I, w, acc[cur])   # W_A: the step's last rhs
         any_suspect = False
         n_extra = np.int64(0)
         for j in range(nm):
@@ -1250,7 +1272,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             break
         pend = False
         T, X, XD, S, nrec = record(T, X, XD, S, nrec, t_e, x_e, f_tmp, state)
-        kinematics(F, I, t_e, x_e, w, kin[cur])
+        kinematics_after_rhs(F, I, state, t_e, x_e, w, kin[cur])
         for j in range(nm):
             g1, g2 = guard_pair(F, I, j, state[j], kin[cur, 0, j], kin[cur, 1, j], hyst)
             fired[j] = g1 >= 0 or g2 >= 0
