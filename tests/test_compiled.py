@@ -268,6 +268,32 @@ def test_compiled_right_hand_side_equals_the_batch_path(tree, make):
         np.testing.assert_array_equal(reused, out)
 
 
+def test_guard_reads_names_the_deflections_each_guard_reads():
+    """The graze check and the event search skip the deflections that kernels.guard_reads
+    says no guard reads: physics.contact.guards must then be -inf whatever they are, and a
+    guard said to read one must change with it (the first with the drive flank's, the back
+    flank's in state -1; the second with the back flank's)."""
+    from engine_model.physics.contact import guards_jit
+    rng = np.random.default_rng(11)
+    half, hyst = 1e-4, 1e-6
+    for s in (-1, 0, 1):
+        for two in (False, True):
+            for drive_flank in (False, True):
+                reads = kernels.guard_reads(s, two, drive_flank)
+                d = rng.uniform(-3 * half, 3 * half, (40, 2))
+                g = np.array([guards_jit(s, a, b, half, hyst, True, two, drive_flank)
+                              for a, b in d])
+                for which in (0, 1):
+                    flank = 1 if which == 1 or s < 0 else 0
+                    if reads[which]:
+                        # a guard is +-(its deflection) plus a constant: the differences
+                        # agree up to the round-off of 3e-4 m sums (1e-19 m against 1e-4 m)
+                        np.testing.assert_allclose(np.abs(np.diff(g[:, which])),
+                                                   np.abs(np.diff(d[:, flank])), rtol=1e-9)
+                    else:
+                        assert np.all(g[:, which] == -np.inf)
+
+
 def test_compiled_tables_equal_the_spline_bit_for_bit():
     """Every table of the timing train (cams, loads, the crank speed) at random angles over
     several periods and at the knots: the compiled lookup's shortcuts for np.mod and for

@@ -582,6 +582,14 @@ def guard_pair(F, I, j, s, d, d_back, hyst):
                       I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def guard_reads(s, two_sided, drive_flank):
+    """Whether the first and the second guard of a switching element in state s read a
+    deflection (physics.contact.guards; else they are -inf whatever it is): the first reads
+    the drive flank's (the back flank's in s = -1), the second the back flank's."""
+    return s != 0 or two_sided or drive_flank, s == 0 and (two_sided or not drive_flank)
+
+
 @njit(cache=True, error_model="numpy")
 def step_cap(F, I, state, kin, frac, max_step):
     """integrate.py's step_cap: no free element crosses frac of its backlash in a step."""
@@ -829,6 +837,9 @@ def dense_deflection(F, I, Fd, y_old, t_old, h, t, j, back):
 @njit(cache=True, error_model="numpy")
 def dense_guard(F, I, Fd, y_old, t_old, h, t, j, s, which, hyst):
     """Guard ``which`` (0 first, 1 second) of element j in state s at dense time t."""
+    first, second = guard_reads(s, I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
+    if not (first if which == 0 else second):
+        return -np.inf                         # guards_jit's value, whatever d is
     if which == 0:
         back = s < 0
     else:
@@ -1215,24 +1226,41 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             s = state[j]
             g1, g2 = guard_pair(F, I, j, s, kin[cur, 0, j], kin[cur, 1, j], hyst)
             # the guards are compared with the cubic's reach on (t_old, t]: the start is
-            # the step before's end; the event search samples at its extremes
-            _, _, s_hi, s_lo, rhi, rlo = hermite_extremes(kin[prev, 0, j], kin[cur, 0, j],
-                                                          kin[prev, 2, j], kin[cur, 2, j], h)
-            _, _, s_hib, s_lob, rhib, rlob = hermite_extremes(kin[prev, 1, j], kin[cur, 1, j],
-                                                              kin[prev, 3, j], kin[cur, 3, j],
+            # the step before's end; the event search samples at its extremes. A flank that
+            # neither guard reads (guard_reads) keeps 0.0 as its reach, which changes no
+            # guard, and gets its extremes only if the element is suspect
+            first, second = guard_reads(s, I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
+            on_drive = first and s >= 0
+            on_back = second or (first and s < 0)
+            s_hi = s_lo = s_hib = s_lob = 0.0
+            rhi = rlo = rhib = rlob = 0.0
+            if on_drive:
+                _, _, s_hi, s_lo, rhi, rlo = hermite_extremes(kin[prev, 0, j], kin[cur, 0, j],
+                                                              kin[prev, 2, j], kin[cur, 2, j],
                                                               h)
+            if on_back:
+                _, _, s_hib, s_lob, rhib, rlob = hermite_extremes(
+                    kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j], kin[cur, 3, j], h)
             a1, a2 = guard_pair(F, I, j, s, rhi, rhib, hyst)
             b1, b2 = guard_pair(F, I, j, s, rlo, rlob, hyst)
             e1 = max(a1, a2)
             e2 = max(b1, b2)
-            gap = max(hermite_gap(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
-                                  kin[cur, 2, j], acc[prev, 0, j], acc[cur, 0, j], h),
-                      hermite_gap(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
-                                  kin[cur, 3, j], acc[prev, 1, j], acc[cur, 1, j], h))
-            if max(g1, g2) >= 0 or max(e1, e2) > -graze_margin(F[I[MARGIN] + j], gap):
+            if max(g1, g2) >= 0 or max(e1, e2) > -graze_margin(
+                    F[I[MARGIN] + j],
+                    max(hermite_gap(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
+                                    kin[cur, 2, j], acc[prev, 0, j], acc[cur, 0, j], h),
+                        hermite_gap(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
+                                    kin[cur, 3, j], acc[prev, 1, j], acc[cur, 1, j], h))):
                 why[j] = 0 if max(g1, g2) >= 0 else (1 if max(e1, e2) >= 0 else 2)
                 suspect[j] = True
                 any_suspect = True
+                if not on_drive:
+                    _, _, s_hi, s_lo, _, _ = hermite_extremes(kin[prev, 0, j], kin[cur, 0, j],
+                                                              kin[prev, 2, j], kin[cur, 2, j],
+                                                              h)
+                if not on_back:
+                    _, _, s_hib, s_lob, _, _ = hermite_extremes(
+                        kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j], kin[cur, 3, j], h)
                 extra[n_extra] = s_hi
                 extra[n_extra + 1] = s_lo
                 extra[n_extra + 2] = s_hib
