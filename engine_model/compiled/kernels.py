@@ -675,13 +675,22 @@ def stage_input(K, y, h, s, out):
 @njit(cache=True, error_model="numpy", inline="always")
 def combine(K, coef, rows, out):
     """out = sum_{r < rows} coef[r] K[r] (summed in the order r = 0, 1, ...; starting from
-    +0.0 as a scalar accumulator does)."""
+    +0.0 as a scalar accumulator does). Four rows per pass over the components: each
+    component still adds its terms one by one in that order (the same bits), with a
+    quarter of the loads and stores of out."""
     n = out.shape[0]
     for i in range(n):
         out[i] = 0.0
-    for r in range(rows):
-        c = coef[r]
-        row = K[r]
+    r = 0
+    while r + 4 <= rows:
+        c0, c1, c2, c3 = coef[r], coef[r + 1], coef[r + 2], coef[r + 3]
+        k0, k1, k2, k3 = K[r], K[r + 1], K[r + 2], K[r + 3]
+        for i in range(n):
+            out[i] = (((out[i] + k0[i] * c0) + k1[i] * c1) + k2[i] * c2) + k3[i] * c3
+        r += 4
+    for q in range(r, rows):
+        c = coef[q]
+        row = K[q]
         for i in range(n):
             out[i] += row[i] * c
 
