@@ -294,6 +294,32 @@ def test_guard_reads_names_the_deflections_each_guard_reads():
                         assert np.all(g[:, which] == -np.inf)
 
 
+def test_hermite_enclosure_contains_the_reach_the_graze_check_computes():
+    """The graze check skips the exact extremes where the guards stay below the margin on
+    kernels.hermite_enclosure: it must contain hermite_extremes' computed reach (on
+    (0, h]) for any inputs, including steps whose end values nearly cancel, and its bound
+    of the slope terms is the Hermite basis' 4/27: s (1 - s)^2 peaks at s = 1/3."""
+    from engine_model.physics.tables import hermite_extremes_jit
+    rng = np.random.default_rng(5)
+    cases = []
+    for _ in range(4000):
+        base = rng.choice([0.0, 1e-4, -3e-4, 1.0])
+        d0 = base + rng.normal() * 10.0 ** rng.uniform(-14, -3)
+        d1 = (d0 if rng.random() < 0.2 else
+              base + rng.normal() * 10.0 ** rng.uniform(-14, -3))
+        r0, r1 = rng.normal(size=2) * 10.0 ** rng.uniform(-6, 2, 2)
+        if rng.random() < 0.2:
+            r1 = -r0 if rng.random() < 0.5 else 0.0
+        cases.append((d0, d1, r0, r1, 10.0 ** rng.uniform(-8, -2)))
+    cases.append((0.0, 0.0, 1.0, 0.0, 1.0))
+    for d0, d1, r0, r1, h in cases:
+        lo, hi = kernels.hermite_enclosure(d0, d1, r0, r1, h)
+        *_, reach_hi, reach_lo = hermite_extremes_jit(d0, d1, r0, r1, h)
+        assert lo <= reach_lo and reach_hi <= hi, (d0, d1, r0, r1, h)
+    *_, reach_hi, _ = hermite_extremes_jit(0.0, 0.0, 1.0, 0.0, 1.0)
+    assert reach_hi == pytest.approx(4 / 27, rel=1e-12)
+
+
 def test_compiled_tables_equal_the_spline_bit_for_bit():
     """Every table of the timing train (cams, loads, the crank speed) at random angles over
     several periods and at the knots: the compiled lookup's shortcuts for np.mod and for

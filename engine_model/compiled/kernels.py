@@ -590,6 +590,18 @@ def guard_reads(s, two_sided, drive_flank):
     return s != 0 or two_sided or drive_flank, s == 0 and (two_sided or not drive_flank)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite_enclosure(d0, d1, r0, r1, h):
+    """Bounds (lo, hi) of the cubic Hermite through (d0, r0) and (d1, r1) on [0, h] that
+    contain hermite_extremes' computed reach: in the Hermite basis the cubic is a convex
+    combination of d0, d1 plus h r0 s (1 - s)^2 - h r1 s^2 (1 - s), each weight at most
+    4/27 (0.15 here) in magnitude; the slack, 1e-12 of the inputs' size, covers the
+    rounding of hermite_extremes (a few ulp of it)."""
+    m = 0.15 * (abs(h * r0) + abs(h * r1))
+    slack = 1e-12 * (abs(d0) + abs(d1) + abs(h * r0) + abs(h * r1))
+    return min(d0, d1) - m - slack, max(d0, d1) + m + slack
+
+
 @njit(cache=True, error_model="numpy")
 def step_cap(F, I, state, kin, frac, max_step):
     """integrate.py's step_cap: no free element crosses frac of its backlash in a step."""
@@ -1241,6 +1253,27 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             first, second = guard_reads(s, I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
             on_drive = first and s >= 0
             on_back = second or (first and s < 0)
+            suspect_now = max(g1, g2) >= 0
+            if not suspect_now:
+                bar = -graze_margin(
+                    F[I[MARGIN] + j],
+                    max(hermite_gap(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
+                                    kin[cur, 2, j], acc[prev, 0, j], acc[cur, 0, j], h),
+                        hermite_gap(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
+                                    kin[cur, 3, j], acc[prev, 1, j], acc[cur, 1, j], h)))
+                # the guards are monotone in d: where they stay <= bar on an enclosure of
+                # the cubics, they do so on the cubics' reach, and the extremes are not needed
+                lo = hi = lob = hib = 0.0
+                if on_drive:
+                    lo, hi = hermite_enclosure(kin[prev, 0, j], kin[cur, 0, j],
+                                               kin[prev, 2, j], kin[cur, 2, j], h)
+                if on_back:
+                    lob, hib = hermite_enclosure(kin[prev, 1, j], kin[cur, 1, j],
+                                                 kin[prev, 3, j], kin[cur, 3, j], h)
+                c1, c2 = guard_pair(F, I, j, s, hi, hib, hyst)
+                c3, c4 = guard_pair(F, I, j, s, lo, lob, hyst)
+                if c1 <= bar and c2 <= bar and c3 <= bar and c4 <= bar:
+                    continue
             s_hi = s_lo = s_hib = s_lob = 0.0
             rhi = rlo = rhib = rlob = 0.0
             if on_drive:
@@ -1254,13 +1287,8 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             b1, b2 = guard_pair(F, I, j, s, rlo, rlob, hyst)
             e1 = max(a1, a2)
             e2 = max(b1, b2)
-            if max(g1, g2) >= 0 or max(e1, e2) > -graze_margin(
-                    F[I[MARGIN] + j],
-                    max(hermite_gap(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
-                                    kin[cur, 2, j], acc[prev, 0, j], acc[cur, 0, j], h),
-                        hermite_gap(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
-                                    kin[cur, 3, j], acc[prev, 1, j], acc[cur, 1, j], h))):
-                why[j] = 0 if max(g1, g2) >= 0 else (1 if max(e1, e2) >= 0 else 2)
+            if suspect_now or max(e1, e2) > bar:
+                why[j] = 0 if suspect_now else (1 if max(e1, e2) >= 0 else 2)
                 suspect[j] = True
                 any_suspect = True
                 if not on_drive:
