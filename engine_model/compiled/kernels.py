@@ -1231,7 +1231,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             break
         prev = cur
         cur = 1 - cur
-        # the step's last rhs was at (t_old + h, y): t unless t_old + h - t_old rounds
+        # the step's last rhs was at (t_old + h, y): t, unless t_new - t_old rounded
         if t_old + h == t:
             kinematics_after_rhs(F, I, state, t, y, w, kin[cur])
         else:
@@ -1253,7 +1253,8 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             first, second = guard_reads(s, I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
             on_drive = first and s >= 0
             on_back = second or (first and s < 0)
-            suspect_now = max(g1, g2) >= 0
+            suspect_now = max(g1, g2) >= 0     # the guards at the end decide
+            bar = -np.inf                      # (-margin where they do not)
             if not suspect_now:
                 bar = -graze_margin(
                     F[I[MARGIN] + j],
