@@ -256,11 +256,68 @@ def test_compiled_right_hand_side_equals_the_batch_path(tree, make):
         assert kernels.rhs(F, I, state, t, x, got, w) == -1
         np.testing.assert_allclose(got, expected, rtol=1e-12,
                                    atol=1e-12 * np.abs(expected).max())
+        # the loop's shortcut after an rhs at the same (t, x) (the acting flanks are taken
+        # from what rhs left in w): the same arithmetic, so bit for bit kinematics'
+        reused = np.zeros((4, sys_.nmesh))
+        kernels.kinematics_after_rhs(F, I, state, t, x, w, reused)
         k = kinematics(sys_, t, x)
         out = np.zeros((4, sys_.nmesh))
         kernels.kinematics(F, I, t, x, w, out)
         for row, ref in zip(out, (k.d, k.d_back, k.rate, k.rate_back)):
             np.testing.assert_allclose(row, ref, rtol=1e-13, atol=1e-16)
+        np.testing.assert_array_equal(reused, out)
+
+
+def test_guard_reads_names_the_deflections_each_guard_reads():
+    """The graze check and the event search skip the deflections that kernels.guard_reads
+    says no guard reads: physics.contact.guards must then be -inf whatever they are, and a
+    guard said to read one must change with it (the first with the drive flank's, the back
+    flank's in state -1; the second with the back flank's)."""
+    from engine_model.physics.contact import guards_jit
+    rng = np.random.default_rng(11)
+    half, hyst = 1e-4, 1e-6
+    for s in (-1, 0, 1):
+        for two in (False, True):
+            for drive_flank in (False, True):
+                reads = kernels.guard_reads(s, two, drive_flank)
+                d = rng.uniform(-3 * half, 3 * half, (40, 2))
+                g = np.array([guards_jit(s, a, b, half, hyst, True, two, drive_flank)
+                              for a, b in d])
+                for which in (0, 1):
+                    flank = 1 if which == 1 or s < 0 else 0
+                    if reads[which]:
+                        # a guard is +-(its deflection) plus a constant: the differences
+                        # agree up to the round-off of 3e-4 m sums (1e-19 m against 1e-4 m)
+                        np.testing.assert_allclose(np.abs(np.diff(g[:, which])),
+                                                   np.abs(np.diff(d[:, flank])), rtol=1e-9)
+                    else:
+                        assert np.all(g[:, which] == -np.inf)
+
+
+def test_hermite_enclosure_contains_the_reach_the_graze_check_computes():
+    """The graze check skips the exact extremes where the guards stay below the margin on
+    kernels.hermite_enclosure: it must contain hermite_extremes' computed reach (on
+    (0, h]) for any inputs, including steps whose end values nearly cancel, and its bound
+    of the slope terms is the Hermite basis' 4/27: s (1 - s)^2 peaks at s = 1/3."""
+    from engine_model.physics.tables import hermite_extremes_jit
+    rng = np.random.default_rng(5)
+    cases = []
+    for _ in range(4000):
+        base = rng.choice([0.0, 1e-4, -3e-4, 1.0])
+        d0 = base + rng.normal() * 10.0 ** rng.uniform(-14, -3)
+        d1 = (d0 if rng.random() < 0.2 else
+              base + rng.normal() * 10.0 ** rng.uniform(-14, -3))
+        r0, r1 = rng.normal(size=2) * 10.0 ** rng.uniform(-6, 2, 2)
+        if rng.random() < 0.2:
+            r1 = -r0 if rng.random() < 0.5 else 0.0
+        cases.append((d0, d1, r0, r1, 10.0 ** rng.uniform(-8, -2)))
+    cases.append((0.0, 0.0, 1.0, 0.0, 1.0))
+    for d0, d1, r0, r1, h in cases:
+        lo, hi = kernels.hermite_enclosure(d0, d1, r0, r1, h)
+        *_, reach_hi, reach_lo = hermite_extremes_jit(d0, d1, r0, r1, h)
+        assert lo <= reach_lo and reach_hi <= hi, (d0, d1, r0, r1, h)
+    *_, reach_hi, _ = hermite_extremes_jit(0.0, 0.0, 1.0, 0.0, 1.0)
+    assert reach_hi == pytest.approx(4 / 27, rel=1e-12)
 
 
 def test_compiled_tables_equal_the_spline_bit_for_bit():

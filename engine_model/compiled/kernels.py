@@ -318,6 +318,24 @@ def kinematics(F, I, t, x, w, out):
 
 
 @njit(cache=True, error_model="numpy")
+def kinematics_after_rhs(F, I, state, t, x, w, out):
+    """`kinematics` at (t, x) right after ``rhs(F, I, state, t, x, ., w)``, bit for bit:
+    that evaluation left W_Q, W_V (joint_motion at t, x) and each element's acting flank's
+    deflection and rate (W_D, W_R, element_motion) in w, from the same arithmetic on the
+    same arguments, so only the other flank is computed."""
+    tau = clock(F, I, t)[0]
+    o = mesh_fields(I)
+    for j in range(I[NMESH]):
+        back = state[j] < 0                    # the flank rhs evaluated (element_motion)
+        acting = 1 if back else 0
+        out[acting, j] = w[W_D, j]
+        out[2 + acting, j] = w[W_R, j]
+        d, r, _, _, _, _, _ = element_motion(F, I, o, j, not back, tau, x, w)
+        out[1 - acting, j] = d
+        out[3 - acting, j] = r
+
+
+@njit(cache=True, error_model="numpy")
 def element_accelerations(F, I, w, out):
     """out[0] d'', out[1] d''_back of every element from the joint accelerations W_A of the
     last rhs (rhs.py `element_accelerations`); NaN where a cam or journal term makes d
@@ -565,6 +583,26 @@ def guard_pair(F, I, j, s, d, d_back, hyst):
                       I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def guard_reads(s, two_sided, drive_flank):
+    """Whether the first and the second guard of a switching element in state s read a
+    deflection (physics.contact.guards; else they are -inf whatever it is): the first reads
+    the drive flank's (the back flank's in s = -1), the second the back flank's."""
+    return s != 0 or two_sided or drive_flank, s == 0 and (two_sided or not drive_flank)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite_enclosure(d0, d1, r0, r1, h):
+    """Bounds (lo, hi) of the cubic Hermite through (d0, r0) and (d1, r1) on [0, h] that
+    contain hermite_extremes' computed reach: in the Hermite basis the cubic is a convex
+    combination of d0, d1 plus h r0 s (1 - s)^2 - h r1 s^2 (1 - s), each weight at most
+    4/27 (0.15 here) in magnitude; the slack, 1e-12 of the inputs' size, covers the
+    rounding of hermite_extremes (a few ulp of it)."""
+    m = 0.15 * (abs(h * r0) + abs(h * r1))
+    slack = 1e-12 * (abs(d0) + abs(d1) + abs(h * r0) + abs(h * r1))
+    return min(d0, d1) - m - slack, max(d0, d1) + m + slack
+
+
 @njit(cache=True, error_model="numpy")
 def step_cap(F, I, state, kin, frac, max_step):
     """integrate.py's step_cap: no free element crosses frac of its backlash in a step."""
@@ -650,13 +688,22 @@ def stage_input(K, y, h, s, out):
 @njit(cache=True, error_model="numpy", inline="always")
 def combine(K, coef, rows, out):
     """out = sum_{r < rows} coef[r] K[r] (summed in the order r = 0, 1, ...; starting from
-    +0.0 as a scalar accumulator does)."""
+    +0.0 as a scalar accumulator does). Four rows per pass over the components: each
+    component still adds its terms one by one in that order (the same bits), with a
+    quarter of the loads and stores of out."""
     n = out.shape[0]
     for i in range(n):
         out[i] = 0.0
-    for r in range(rows):
-        c = coef[r]
-        row = K[r]
+    r = 0
+    while r + 4 <= rows:
+        c0, c1, c2, c3 = coef[r], coef[r + 1], coef[r + 2], coef[r + 3]
+        k0, k1, k2, k3 = K[r], K[r + 1], K[r + 2], K[r + 3]
+        for i in range(n):
+            out[i] = (((out[i] + k0[i] * c0) + k1[i] * c1) + k2[i] * c2) + k3[i] * c3
+        r += 4
+    for q in range(r, rows):
+        c = coef[q]
+        row = K[q]
         for i in range(n):
             out[i] += row[i] * c
 
@@ -812,6 +859,9 @@ def dense_deflection(F, I, Fd, y_old, t_old, h, t, j, back):
 @njit(cache=True, error_model="numpy")
 def dense_guard(F, I, Fd, y_old, t_old, h, t, j, s, which, hyst):
     """Guard ``which`` (0 first, 1 second) of element j in state s at dense time t."""
+    first, second = guard_reads(s, I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
+    if not (first if which == 0 else second):
+        return -np.inf                         # guards_jit's value, whatever d is
     if which == 0:
         back = s < 0
     else:
@@ -1197,8 +1247,12 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             break
         prev = cur
         cur = 1 - cur
-        kinematics(F, I, t, y, w, kin[cur])
-        element_accelerations(F, I, w, acc[cur])   # W_A: the step's last rhs, at (t, y)
+        # the step's last rhs was at (t_old + h, y): t, unless t_new - t_old rounded
+        if t_old + h == t:
+            kinematics_after_rhs(F, I, state, t, y, w, kin[cur])
+        else:
+            kinematics(F, I, t, y, w, kin[cur])
+        element_accelerations(F, I, w, acc[cur])   # W_A: the step's last rhs
         any_suspect = False
         n_extra = np.int64(0)
         for j in range(nm):
@@ -1209,24 +1263,58 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             s = state[j]
             g1, g2 = guard_pair(F, I, j, s, kin[cur, 0, j], kin[cur, 1, j], hyst)
             # the guards are compared with the cubic's reach on (t_old, t]: the start is
-            # the step before's end; the event search samples at its extremes
-            _, _, s_hi, s_lo, rhi, rlo = hermite_extremes(kin[prev, 0, j], kin[cur, 0, j],
-                                                          kin[prev, 2, j], kin[cur, 2, j], h)
-            _, _, s_hib, s_lob, rhib, rlob = hermite_extremes(kin[prev, 1, j], kin[cur, 1, j],
-                                                              kin[prev, 3, j], kin[cur, 3, j],
+            # the step before's end; the event search samples at its extremes. A flank that
+            # neither guard reads (guard_reads) keeps 0.0 as its reach, which changes no
+            # guard, and gets its extremes only if the element is suspect
+            first, second = guard_reads(s, I[I[TWO_SIDED] + j], I[I[DRIVE_FLANK] + j])
+            on_drive = first and s >= 0
+            on_back = second or (first and s < 0)
+            suspect_now = max(g1, g2) >= 0     # the guards at the end decide
+            bar = -np.inf                      # (-margin where they do not)
+            if not suspect_now:
+                bar = -graze_margin(
+                    F[I[MARGIN] + j],
+                    max(hermite_gap(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
+                                    kin[cur, 2, j], acc[prev, 0, j], acc[cur, 0, j], h),
+                        hermite_gap(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
+                                    kin[cur, 3, j], acc[prev, 1, j], acc[cur, 1, j], h)))
+                # the guards are monotone in d: where they stay <= bar on an enclosure of
+                # the cubics, they do so on the cubics' reach, and the extremes are not needed
+                lo = hi = lob = hib = 0.0
+                if on_drive:
+                    lo, hi = hermite_enclosure(kin[prev, 0, j], kin[cur, 0, j],
+                                               kin[prev, 2, j], kin[cur, 2, j], h)
+                if on_back:
+                    lob, hib = hermite_enclosure(kin[prev, 1, j], kin[cur, 1, j],
+                                                 kin[prev, 3, j], kin[cur, 3, j], h)
+                c1, c2 = guard_pair(F, I, j, s, hi, hib, hyst)
+                c3, c4 = guard_pair(F, I, j, s, lo, lob, hyst)
+                if c1 <= bar and c2 <= bar and c3 <= bar and c4 <= bar:
+                    continue
+            s_hi = s_lo = s_hib = s_lob = 0.0
+            rhi = rlo = rhib = rlob = 0.0
+            if on_drive:
+                _, _, s_hi, s_lo, rhi, rlo = hermite_extremes(kin[prev, 0, j], kin[cur, 0, j],
+                                                              kin[prev, 2, j], kin[cur, 2, j],
                                                               h)
+            if on_back:
+                _, _, s_hib, s_lob, rhib, rlob = hermite_extremes(
+                    kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j], kin[cur, 3, j], h)
             a1, a2 = guard_pair(F, I, j, s, rhi, rhib, hyst)
             b1, b2 = guard_pair(F, I, j, s, rlo, rlob, hyst)
             e1 = max(a1, a2)
             e2 = max(b1, b2)
-            gap = max(hermite_gap(kin[prev, 0, j], kin[cur, 0, j], kin[prev, 2, j],
-                                  kin[cur, 2, j], acc[prev, 0, j], acc[cur, 0, j], h),
-                      hermite_gap(kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j],
-                                  kin[cur, 3, j], acc[prev, 1, j], acc[cur, 1, j], h))
-            if max(g1, g2) >= 0 or max(e1, e2) > -graze_margin(F[I[MARGIN] + j], gap):
-                why[j] = 0 if max(g1, g2) >= 0 else (1 if max(e1, e2) >= 0 else 2)
+            if suspect_now or max(e1, e2) > bar:
+                why[j] = 0 if suspect_now else (1 if max(e1, e2) >= 0 else 2)
                 suspect[j] = True
                 any_suspect = True
+                if not on_drive:
+                    _, _, s_hi, s_lo, _, _ = hermite_extremes(kin[prev, 0, j], kin[cur, 0, j],
+                                                              kin[prev, 2, j], kin[cur, 2, j],
+                                                              h)
+                if not on_back:
+                    _, _, s_hib, s_lob, _, _ = hermite_extremes(
+                        kin[prev, 1, j], kin[cur, 1, j], kin[prev, 3, j], kin[cur, 3, j], h)
                 extra[n_extra] = s_hi
                 extra[n_extra + 1] = s_lo
                 extra[n_extra + 2] = s_hib
@@ -1266,7 +1354,7 @@ def integrate(F_in, I_in, x0, t_start, t_end, rtol, atol, max_step, hyst, cap_fr
             break
         pend = False
         T, X, XD, S, nrec = record(T, X, XD, S, nrec, t_e, x_e, f_tmp, state)
-        kinematics(F, I, t_e, x_e, w, kin[cur])
+        kinematics_after_rhs(F, I, state, t_e, x_e, w, kin[cur])
         for j in range(nm):
             g1, g2 = guard_pair(F, I, j, state[j], kin[cur, 0, j], kin[cur, 1, j], hyst)
             fired[j] = g1 >= 0 or g2 >= 0
