@@ -288,7 +288,7 @@ class RightHandSide:
 
     One path for the stepper (``__call__``, one state) and the outputs (``batch``, many):
     the numpy reference forms of engine_model.physics; the compiled backend runs their
-    compiled twins (compiled/kernels.py).
+    compiled twins (compiled/dynamics.py).
     """
 
     def __init__(self, sys: System, state: np.ndarray):

@@ -50,7 +50,7 @@ from engine_model.system import build_system
 from engine_model.tables import periodic_spline_eval, periodic_spline_slope
 
 numba = pytest.importorskip("numba")
-from engine_model.compiled import integrate_compiled, kernels  # noqa: E402
+from engine_model.compiled import dynamics, integrate_compiled, kernels  # noqa: E402
 from engine_model.compiled.pack import pack  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -344,7 +344,7 @@ def test_compiled_tables_equal_the_spline_bit_for_bit():
         theta = np.concatenate([rng.uniform(-3 * p, 3 * p, 500), knots, knots + p,
                                 knots - p, -knots, np.nextafter(knots, -np.inf),
                                 np.nextafter(knots, np.inf), [-2 * p, -p, -0.0, p, 2 * p]])
-        got = np.array([kernels.spline(F, I, tab, th) for th in theta]).T
+        got = np.array([dynamics.spline(F, I, tab, th) for th in theta]).T
         np.testing.assert_array_equal(got[0], periodic_spline_eval(knots, coef, theta))
         np.testing.assert_array_equal(got[1], periodic_spline_slope(knots, coef, theta))
 

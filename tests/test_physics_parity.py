@@ -246,10 +246,15 @@ def test_drive_motion(rng):
 
 
 def test_kernels_cache_follows_the_physics(tmp_path):
-    """numba keys a cache entry on its own file only: the kernels' entries are removed when
-    the physics sources change (a stale digest), and kept while they do not."""
+    """numba keys a cache entry on its own file only: the entries of every compiled module
+    (the loop inlines the others) are removed when the physics sources or the inlined
+    modules change (a stale digest), and kept while they do not."""
     from engine_model.compiled import kernels
-    entries = [tmp_path / "kernels.rhs-190.py311.nbi", tmp_path / "kernels.rhs-190.py311.1.nbc"]
+    entries = [tmp_path / "kernels.integrate-1100.py311.nbi",
+               tmp_path / "kernels.integrate-1100.py311.1.nbc",
+               tmp_path / "dynamics.rhs-190.py311.nbi", tmp_path / "events.locate-80.py311.nbi",
+               tmp_path / "dop853.dop853_step-90.py311.1.nbc",
+               tmp_path / "layout.work_array-30.py311.nbi"]
     other = tmp_path / "contact.guards_jit-120.py311.nbi"
     for path in (*entries, other):
         path.write_text("x")
@@ -263,6 +268,17 @@ def test_kernels_cache_follows_the_physics(tmp_path):
     (tmp_path / "kernels.physics-digest").write_text("an older physics")
     assert kernels.refresh_cache(tmp_path) is True
     assert not any(p.exists() for p in entries)
+
+
+def test_every_compiled_module_is_in_the_cache_refresh():
+    """A module of engine_model/compiled with numba functions that refresh_cache does not
+    know would keep stale entries when what it inlines changes."""
+    import re
+    from engine_model.compiled import kernels
+    compiled = {p.stem for p in kernels.HERE.glob("*.py")
+                if re.search(r"^@(njit|intrinsic)", p.read_text(), re.M)}
+    assert compiled == set(kernels.CACHED)
+    assert set(kernels.CACHED) - set(kernels.INLINED) == {"kernels"}
 
 
 def test_journal_film_and_deflection(rng):

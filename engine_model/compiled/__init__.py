@@ -9,8 +9,11 @@ recording all run compiled, and the scipy path stays the reference that tests co
 against (docs/performance.md). Needs numba (the ``fast`` extra); compiled code is cached
 in ``__pycache__`` so that only the first process on a machine compiles.
 
-Modules: pack.py (System -> flat arrays), kernels.py (everything compiled),
-integrator.py (the Python wrapper: settings, messages, Trajectory).
+Modules, each importing only the ones before it: layout.py (the packed model's buffers,
+status codes), pack.py (System -> those buffers), dynamics.py (kinematics, right-hand
+side), dop853.py (the stepper, dense output), events.py (guards, graze check, event
+location), kernels.py (the loop, recording), integrator.py (the Python wrapper: settings,
+messages, Trajectory).
 """
 from __future__ import annotations
 

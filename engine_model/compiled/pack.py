@@ -1,7 +1,7 @@
-"""From a `System` to the two flat buffers the compiled kernels read (kernels.py layout).
+"""From a `System` to the two flat buffers the compiled kernels read (layout.py).
 
 All the model's arrays go into one float64 buffer F and one int64 buffer I whose header
-says where each field starts (kernels.FLOAT_FIELDS, kernels.INT_FIELDS): a compiled call
+says where each field starts (layout.FLOAT_FIELDS, layout.INT_FIELDS): a compiled call
 then passes two array references instead of a tuple of fifty (whose reference counting
 cost more than the physics), and one compiled specialisation serves every model.
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..system import System
-from . import kernels
+from . import layout
 
 
 def _f(a) -> np.ndarray:
@@ -99,7 +99,7 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
         minv = sys.mass_inverse
         mfp = np.zeros((nv, 0))
         mp = np.zeros((0, nv))
-    # the varying blocks' entries (M at q0 is block-diagonal) go: kernels.mass_blocks
+    # the varying blocks' entries (M at q0 is block-diagonal) go: dynamics.mass_blocks
     # solves them per evaluation
     minv = np.where(in_block[free][:, None] | in_block[free][None, :], 0.0,
                     np.asarray(minv).reshape(len(free), len(free)))
@@ -194,7 +194,7 @@ def pack(sys: System) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _blocks(sys: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """kernels.py's block_f and block_i fields of ``sys.mass_blocks``, and a bool per joint:
+    """layout.py's block_f and block_i fields of ``sys.mass_blocks``, and a bool per joint:
     in a varying block."""
     in_block = np.zeros(sys.nv, bool)
     blocks = None if sys.constant_mass else sys.mass_blocks
@@ -211,18 +211,18 @@ def _blocks(sys: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def flatten(fields: dict, counts: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """The two buffers (F float64, I int64) of kernels.py's layout."""
-    floats = [np.asarray(fields[name], np.float64).reshape(-1) for name in kernels.FLOAT_FIELDS]
-    ints = [np.asarray(fields[name]).astype(np.int64).reshape(-1) for name in kernels.INT_FIELDS]
-    header = np.zeros(kernels.N_HEADER, np.int64)
+    """The two buffers (F float64, I int64) of layout.py's layout."""
+    floats = [np.asarray(fields[name], np.float64).reshape(-1) for name in layout.FLOAT_FIELDS]
+    ints = [np.asarray(fields[name]).astype(np.int64).reshape(-1) for name in layout.INT_FIELDS]
+    header = np.zeros(layout.N_HEADER, np.int64)
     header[:len(counts)] = counts
     start = 0
     for k, a in enumerate(floats):
-        header[kernels.HEADER + k] = start
+        header[layout.HEADER + k] = start
         start += len(a)
-    start = kernels.N_HEADER
+    start = layout.N_HEADER
     for k, a in enumerate(ints):
-        header[kernels.HEADER + len(floats) + k] = start
+        header[layout.HEADER + len(floats) + k] = start
         start += len(a)
     F = np.ascontiguousarray(np.concatenate(floats + [np.zeros(1)]))
     I = np.ascontiguousarray(np.concatenate([header] + ints))

@@ -1,7 +1,7 @@
 """Contact-element laws: tooth meshes, cam followers, valve seats and joint-space contacts.
 
 Numpy reference forms work on flat arrays, one entry per element, in any batch shape;
-each ``*_jit`` twin is the same formula for one element's scalars, compiled (kernels.py).
+each ``*_jit`` twin is the same formula for one element's scalars, compiled (engine_model/compiled).
 Units: deflection d in m, rate d' in m/s, stiffness k in N/m, damping c in N s/m, half
 backlash (or clearance) b in m, forces in N, energy in J, power in W.
 
