@@ -65,9 +65,28 @@ class LocalBackend:
         self.failed_starts = 0      # workers in a row that died before starting a case
         self.slots = [self._start() for _ in range(workers)]
 
+    def keep(self, workers: int) -> "LocalBackend":
+        """Stop all but the first ``workers`` workers (before any case, so they hold
+        nothing: a sweep with fewer missing cases than workers); returns self."""
+        for slot in self.slots[workers:]:
+            slot.process.kill()
+        for slot in self.slots[workers:]:
+            slot.process.join(timeout=10)
+            slot.conn.close()
+        self.slots = self.slots[:workers]
+        return self
+
     @property
     def capacity(self) -> int:
         return 2 * len(self.slots)
+
+    def takes(self, pending: int) -> bool:
+        """Whether a worker should get another case now, with ``pending`` cases left to
+        give: an idle one always; a busy one (queued behind its running case) only while
+        more are left than there are workers, so that at the end no case waits in one
+        worker's queue while another worker idles."""
+        least = min(len(s.jobs) for s in self.slots)
+        return least == 0 or (least < 2 and pending > len(self.slots))
 
     def _start(self) -> _Slot:
         mine, theirs = self.ctx.Pipe(duplex=True)
@@ -197,6 +216,9 @@ class DaskBackend:
 
     def busy(self) -> int:
         return len(self.futures)
+
+    def takes(self, pending: int) -> bool:
+        return self.busy() < self.capacity      # Dask balances its own workers
 
     def submit(self, job: dict) -> list:
         key = f"engine-model-case-{job['case_id']}-{job['attempt']}-{os.getpid()}"

@@ -89,16 +89,6 @@ def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None
     of the model changed during the sweep raises SweepError (what was computed before is
     kept; nothing is stored from the changed file).
     """
-    try:
-        import pandas  # noqa: F401
-        import pyarrow  # noqa: F401
-    except ImportError:
-        raise SweepError("sweeps need pandas and pyarrow for their summary: pip install "
-                         "'engine-model[tables]'") from None
-    plan = plan_sweep(model, phases, speeds, t_end=t_end, cycles=cycles, settle=settle,
-                      window=window, arct=arct, v_min=v_min, f_min=f_min, solver=solver,
-                      allow_outside=allow_outside, vary=vary, samples=samples, seed=seed,
-                      ci=ci, max_cycles=max_cycles)
     if scheduler is None:
         scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
     if scheduler in ("local", ""):
@@ -112,9 +102,25 @@ def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None
             raise SweepError(f"case_timeout must be > 0 s, got {case_timeout}")
     if int(max_retries) < 0:
         raise SweepError(f"max_retries must be >= 0, got {max_retries}")
-    store = Store(Path(out), plan)
-    restore = _catch_sigterm()
+    # local workers start now: their imports (about a second) overlap the driver's own
+    # (pandas) and checking the plan and the folder; the ones the missing cases do not need
+    # are stopped before any case
+    local = None if scheduler else LocalBackend(workers, case_timeout)
+    store = None
+    restore = None
     try:
+        try:
+            import pandas  # noqa: F401
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise SweepError("sweeps need pandas and pyarrow for their summary: pip install "
+                             "'engine-model[tables]'") from None
+        plan = plan_sweep(model, phases, speeds, t_end=t_end, cycles=cycles, settle=settle,
+                          window=window, arct=arct, v_min=v_min, f_min=f_min, solver=solver,
+                          allow_outside=allow_outside, vary=vary, samples=samples, seed=seed,
+                          ci=ci, max_cycles=max_cycles)
+        store = Store(Path(out), plan)
+        restore = _catch_sigterm()
         todo = []
         for case in plan.cases:
             row = store.existing(case, retry_failed)
@@ -123,15 +129,23 @@ def sweep(model, phases: dict | None = None, speeds=None, *, t_end: float | None
             else:
                 store.rows[case.case_id] = row
         if todo:
-            _drive(plan, store, todo, workers, scheduler, case_timeout, int(max_retries),
-                   progress)
+            backend = (local.keep(len(todo)) if local is not None
+                       else DaskBackend(scheduler, case_timeout))
+            local = None                            # _drive ends it
+            _drive(plan, store, todo, backend, case_timeout, int(max_retries), progress)
         df = store.write_summary()
     except KeyboardInterrupt as exc:
+        if store is None:
+            raise
         how = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted"
         raise SweepInterrupted(how, len(store.rows), len(plan.cases), store.out) from None
     finally:
-        restore()
-        store.close()
+        if local is not None:     # no case was given to it (a bad input, nothing to do)
+            local.kill()
+        if restore is not None:
+            restore()
+        if store is not None:
+            store.close()
     if len(df) and not (df["status"] == "ok").any():
         first = df.iloc[0]
         warnings.warn(f"all {len(df)} cases of the sweep in {store.out} failed (first: "
@@ -181,10 +195,9 @@ def _progress_bar(total: int, initial: int, enabled: bool | None):
                 disable=disable, dynamic_ncols=True, smoothing=0.1)
 
 
-def _drive(plan, store, todo, workers, scheduler, case_timeout, max_retries, progress):
-    """Run the missing cases through a backend until each is stored."""
-    backend = (DaskBackend(scheduler, case_timeout) if scheduler
-               else LocalBackend(min(workers, len(todo)), case_timeout))
+def _drive(plan, store, todo, backend, case_timeout, max_retries, progress):
+    """Run the missing cases through ``backend`` until each is stored; the backend is
+    ended here."""
     bar = _progress_bar(len(plan.cases), len(plan.cases) - len(todo), progress)
     by_id = {c.case_id: c for c in todo}
     # longest runs first (cost grows with the simulated time): the last cases to finish
@@ -234,7 +247,7 @@ def _drive(plan, store, todo, workers, scheduler, case_timeout, max_retries, pro
 
     try:
         while pending or backend.busy():
-            while pending and backend.busy() < backend.capacity:
+            while pending and backend.takes(len(pending)):
                 case = pending.popleft()
                 job = _job(plan, case, computed.get(case.case_id, 0) + 1, case_timeout)
                 for event in backend.submit(job):
