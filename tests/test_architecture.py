@@ -26,7 +26,8 @@ LAYERS = [
     ("description", ["model", "tables", "attributes", "absorber", "journal_bearing", "scissor"]),
     ("reader", ["elements", "kinematics", "geometry", "mass_blocks", "loader", "spec", "table_sources", "spec_source", "remedy_reader"]),
     ("system", ["system", "runup"]),
-    ("physics", ["physics.loads", "rhs", "compiled.pack", "compiled.kernels"]),
+    ("physics", ["physics.loads", "rhs", "compiled.layout", "compiled.pack", "compiled.dynamics",
+                 "compiled.dop853", "compiled.events", "compiled.kernels"]),
     ("solvers", ["integrate", "compiled", "equilibrium", "journal_statics"]),
     ("run", ["run", "results", "results_v1", "run_assembly", "simulate", "export"]),
     ("analysis", ["rattle", "rattle_dense", "rattle_speed", "analytic", "modes", "orders",
@@ -221,10 +222,7 @@ def test_layers_only_point_down():
 
 @pytest.mark.parametrize("limit", [650])
 def test_no_module_is_a_house_of_many_jobs(limit):
-    """No file over about 600 lines (650 at most), but the compiled kernels (numba's cache
-    needs their njit functions in one module; its docstring says why)."""
-    exempt = {"compiled.kernels"}
-    long = {m: len(p.read_text().splitlines()) for m, p in modules().items()
-            if m not in exempt}
+    """No file over about 600 lines (650 at most)."""
+    long = {m: len(p.read_text().splitlines()) for m, p in modules().items()}
     over = {m: n for m, n in long.items() if n > limit}
     assert not over, f"modules over {limit} lines: {over}"
