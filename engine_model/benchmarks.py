@@ -170,8 +170,8 @@ def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
     integrate_compiled(sys_, 0.0, 1e-5, SolverSettings())        # the cache load
     out["integrate"], traj = best_of(repeat, integrate_compiled, sys_, 0.0, t_end,
                                      SolverSettings())
-    out["trim_assemble"], run = best_of(repeat, lambda: assemble_run(
-        model, sys_, trim(traj, window[0])))
+    out["trim_assemble"], run = best_of(repeat, lambda: assemble_run(     # as a worker:
+        model, sys_, trim(traj, window[0]), keep))    # energies, loads at the kept rows
     run.meta["window"] = list(window)
     if metrics:
         from .rattle import ARCT_DEFAULT, F_MIN_DEFAULT, V_MIN_DEFAULT
