@@ -325,7 +325,7 @@ def die_with_parent(parent_pid: int) -> None:
 def leave() -> None:
     """End this worker without the interpreter's teardown: it holds no file and nothing
     unsent (every record went to the driver before), and tearing down numba, LLVM and
-    Pinocchio took 1.3 s, which the driver's sweep waited for."""
+    Pinocchio took 0.3-1.3 s, which the driver's sweep waited for."""
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
