@@ -80,7 +80,7 @@ def final_speeds(run, joints) -> np.ndarray:
 def rhs_cost(sys_, evaluations: int = 20000, repeat: int = 5) -> float:
     """Seconds per compiled right-hand side of ``sys_``, called as the loop calls it
     (borrowed views; all contacts on the drive flank)."""
-    from .compiled.pack import pack
+    from ..compiled.pack import pack
     F, I = pack(sys_)
     state = np.ones(sys_.nmesh, np.int8)
     x = np.ascontiguousarray(sys_.initial_state(), dtype=np.float64)
@@ -98,7 +98,7 @@ def _many_rhs():
     if not _MANY_RHS:
         from numba import njit
 
-        from .compiled import kernels
+        from ..compiled import kernels
 
         @njit
         def many_rhs(F_in, I_in, state_in, x_in, n):
@@ -117,8 +117,8 @@ def _many_rhs():
 def steps_per_period(linear_model, t_end: float = 0.05) -> float:
     """DOP853's steps per period of the stiffest mode on a model without contact changes
     (its step there is set by stability, not accuracy)."""
-    from .analytic import modes
-    from .simulate import simulate
+    from ..analytic import modes
+    from ..simulate import simulate
     f = float(np.max(modes(linear_model).frequencies_hz))
     run = simulate(linear_model, t_end, backend="compiled")
     return run.stats["nsteps"] / t_end / f
@@ -130,7 +130,7 @@ def floor(model, t_end: float, per_period: float, t_rhs: float, changes: int = 0
     the floor under the one-time-axis contract (``seconds_with_changes``): each change also
     ends a step (12 more evaluations), needs that step's dense output (3) and the two
     evaluations at the located instant (before and after the change)."""
-    from .analytic import modes
+    from ..analytic import modes
     f_max = float(np.max(modes(model).frequencies_hz))
     steps = f_max * per_period * t_end
     evaluations = 12 * steps
@@ -146,13 +146,13 @@ def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
     """One study-like case, stage by stage, best of ``repeat`` per stage (s), with the
     integrator's work tally (stats["work"]) and the case file's size (bytes; ``keep`` as a
     sweep's case file keeps its samples)."""
-    from .compiled import integrate_compiled
-    from .integrate import SolverSettings
-    from .loader import load_model
-    from .results import save_run
-    from .run_assembly import assemble_run, trim
-    from .sweep.worker import case_metrics
-    from .system import build_system
+    from ..compiled import integrate_compiled
+    from ..integrate import SolverSettings
+    from ..loader import load_model
+    from ..results import save_run
+    from ..run_assembly import assemble_run, trim
+    from ..sweep.worker import case_metrics
+    from ..system import build_system
 
     def loaded():
         model = load_model(path, speed_rpm=speed_rpm)
@@ -162,7 +162,7 @@ def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
     out = {}
     out["load_model"], model = best_of(repeat, loaded)
     out["build_system"], sys_ = best_of(repeat, build_system, model)
-    from .compiled.pack import pack
+    from ..compiled.pack import pack
     out["pack"], _ = best_of(repeat, pack, sys_)
     period = 2 * 2 * np.pi / abs(model.drives[0].speed) if model.drives else 0.1
     t_end = (cycles + settle) * period
@@ -174,7 +174,7 @@ def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
         model, sys_, trim(traj, window[0]), keep))    # energies, loads at the kept rows
     run.meta["window"] = list(window)
     if metrics:
-        from .rattle import ARCT_DEFAULT, F_MIN_DEFAULT, V_MIN_DEFAULT
+        from ..rattle import ARCT_DEFAULT, F_MIN_DEFAULT, V_MIN_DEFAULT
         settings = dict(arct=ARCT_DEFAULT, v_min=V_MIN_DEFAULT, f_min=F_MIN_DEFAULT)
         out["metrics"], (table, _) = best_of(repeat, case_metrics, run, settings, window,
                                              cycles, with_table=True)
@@ -194,7 +194,7 @@ def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
 def study_wall(path, speeds, phases, cycles: int, settle: int = 1, workers: int = 2,
                repeat: int = 1) -> float:
     """Best wall time (s) of the FIP phasing study, each run into a fresh folder."""
-    from .study import fip_phasing
+    from ..study import fip_phasing
 
     def once():
         with tempfile.TemporaryDirectory(prefix="engine-model-study-") as tmp:
