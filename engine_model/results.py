@@ -90,9 +90,9 @@ def _strings(values) -> np.ndarray:
     return np.array(list(values), dtype=h5py.string_dtype("utf-8"))
 
 
-def check_keep(keep: str, rate: float | None) -> float:
+def check_keep(keep: str, rate: float | None, name: str = "output_rate") -> float:
     """The sample rate (samples/s) a record keeps: ``keep`` one of KEEPS; ``rate`` for
-    "decimated" (None: DECIMATED_RATE), else 0."""
+    "decimated" (None: DECIMATED_RATE), else 0; ``name``: the rate's name in the error."""
     from .errors import EngineModelError
     if keep not in KEEPS:
         raise EngineModelError(f"unknown keep '{keep}'; choose one of {', '.join(KEEPS)}")
@@ -100,7 +100,7 @@ def check_keep(keep: str, rate: float | None) -> float:
         return 0.0
     rate = DECIMATED_RATE if rate is None else rate
     if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and 0 < rate < np.inf):
-        raise EngineModelError(f"output_rate must be > 0 samples/s, got {rate!r}")
+        raise EngineModelError(f"{name} must be > 0 samples/s, got {rate!r}")
     return float(rate)
 
 

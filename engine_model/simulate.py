@@ -135,7 +135,9 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     if sink is not None and record != "all":
         raise EngineModelError("a sink receives every sample: record must be 'all'")
     from .results import check_keep
-    check_keep(keep, keep_rate)
+    check_keep(keep, keep_rate, "keep_rate")
+    if keep_rate is not None and keep != "decimated":
+        raise EngineModelError(f"keep_rate applies to keep 'decimated' only, not '{keep}'")
     if sink is not None and keep != "full":
         raise EngineModelError("a sink receives every sample: keep must be 'full'")
     if run_up is not None:

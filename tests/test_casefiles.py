@@ -264,6 +264,12 @@ def test_a_bad_keep_of_simulate_is_refused():
     with pytest.raises(em.EngineModelError, match=r"^unknown keep 'some'; choose one of "
                                                   r"full, decimated, metrics$"):
         em.simulate(model, SHORT["t_end"], keep="some")
+    with pytest.raises(em.EngineModelError, match=r"^keep_rate must be > 0 samples/s, got "
+                                                  r"0\.0$"):
+        em.simulate(model, SHORT["t_end"], keep="decimated", keep_rate=0.0)
+    with pytest.raises(em.EngineModelError, match=r"^keep_rate applies to keep 'decimated' "
+                                                  r"only, not 'full'$"):
+        em.simulate(model, SHORT["t_end"], keep_rate=100.0)
     with pytest.raises(em.EngineModelError, match=r"^a sink receives every sample: keep "
                                                   r"must be 'full'$"):
         em.simulate(model, SHORT["t_end"], keep="decimated", sink=lambda piece: None)
