@@ -19,10 +19,18 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats as _st
+# scipy.stats.t.ppf is special.stdtrit (the same bits, tested); scipy.stats itself costs a sweep's
+# driver 0.4-0.8 s of CPU to import, taken from the workers while they run
+from scipy.special import stdtrit
 
 CONFIDENCE = 0.95
 MIN_CYCLES = 3          # below it no standard deviation worth the name
+
+
+def t_quantile(p, dof):
+    """Student's t quantile of probability ``p`` with ``dof`` degrees of freedom (which may be
+    fractional): scipy.stats.t.ppf's own function."""
+    return stdtrit(dof, p)
 
 
 @dataclass(frozen=True)
@@ -78,7 +86,7 @@ def interval(values, confidence: float = CONFIDENCE, correlated: bool = True) ->
     rho = lag1_autocorrelation(x) if correlated else 0.0
     n_eff = n * (1 - rho) / (1 + rho) if rho > 0 else float(n)
     n_eff = max(min(n_eff, float(n)), 2.0)
-    half = float(_st.t.ppf(0.5 + confidence / 2, n_eff - 1)) * sd / math.sqrt(n_eff)
+    half = float(t_quantile(0.5 + confidence / 2, n_eff - 1)) * sd / math.sqrt(n_eff)
     return Interval(mean, sd, n, n_eff, mean - half, mean + half, confidence)
 
 
@@ -103,7 +111,7 @@ def difference(a, b, confidence: float = CONFIDENCE) -> tuple[float, float, floa
         d = ia.mean - ib.mean
         return d, d, d
     dof = (va + vb) ** 2 / (va ** 2 / (ia.n_effective - 1) + vb ** 2 / (ib.n_effective - 1))
-    half = float(_st.t.ppf(0.5 + confidence / 2, dof)) * se
+    half = float(t_quantile(0.5 + confidence / 2, dof)) * se
     d = ia.mean - ib.mean
     return d, d - half, d + half
 

@@ -39,6 +39,23 @@ def test_the_interval_is_students_t_for_independent_cycles():
     assert iv.contains(x.mean()) and iv.n == 8
 
 
+def test_the_quantile_is_scipy_stats_t_bit_for_bit():
+    """confidence takes Student's quantile from scipy.special (scipy.stats costs a sweep's
+    driver 0.4-0.8 s of CPU to import); stats.t.ppf computes it with the same function, so
+    the values must be equal exactly, also for the fractional n_eff - 1 of correlated cycles."""
+    import subprocess
+    import sys
+    from engine_model.confidence import t_quantile
+    dof = np.concatenate([np.linspace(0.05, 60, 2401), [1e-6, 1e3, 1e6, np.inf]])
+    for p in (0.9, 0.95, 0.975, 0.995):
+        assert np.array_equal(t_quantile(p, dof), stats.t.ppf(p, dof))
+    code = ("import sys, engine_model.confidence, engine_model.sweep; "
+            "print('scipy.stats' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False"]
+
+
 @pytest.mark.parametrize("n", [4, 8, 30])
 def test_about_95_percent_of_200_intervals_contain_the_mean(n):
     rng = np.random.default_rng(1234 + n)
