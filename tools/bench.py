@@ -671,14 +671,18 @@ def case_targets(args, results):
                      f"{P_after:.2f} s after"))
         print(f"  {label}: {value:.2f}", flush=True)
     if not args.quick:
-        # the efficiency where it counts, the study itself (its workers' start paid once),
-        # and on case e's 27-case sweep of about 10 s, whose start-up is a fifth of it
-        wall_1 = benchmarks.study_wall(URDF / "timing_train_i6.urdf", speeds, STUDY_PHASES,
-                                       1, workers=1, repeat=repeat)
-        eff = walls[1] and wall_1 / walls[1] / 2
-        rows.append((f"sweep efficiency 1 -> 2 workers, study 1 + 1 ({n} cases)", 100 * eff,
-                     ">= 90 %", eff >= 0.9, f"{wall_1:.1f} s with 1 worker, "
-                                            f"{walls[1]:.1f} s with 2"))
+        # the efficiency where it counts: the study's own sweep (135 cases, its workers'
+        # start paid once), 1 worker against 2; the study adds its ranking and charts after
+        # it, serial work of the driver, given apart
+        sweep_1, sweep_2 = (benchmarks.sweep_wall(URDF / "timing_train_i6.urdf", speeds,
+                                                  STUDY_PHASES, 1, workers=w, repeat=repeat)
+                            for w in (1, 2))
+        eff = sweep_1 / sweep_2 / 2
+        rows.append((f"sweep efficiency 1 -> 2 workers, the study's sweep ({n} cases)",
+                     100 * eff, ">= 90 %", eff >= 0.9,
+                     f"{sweep_1:.1f} s with 1 worker, {sweep_2:.1f} s with 2"))
+        rows.append(("the study 1 + 1 after its sweep (ranking, verdict, charts): s",
+                     walls[1] - sweep_2, "", None, f"of the study's {walls[1]:.1f} s: serial"))
         case_e(args, results)
         eff = results["e"].get("timing train, study-like cases")
         if eff:
@@ -693,8 +697,10 @@ def case_targets(args, results):
                 rows.append((f"memory, {label}", mb, "<= 100 MB", mb <= 100, ""))
     print(f"\n  {'target':<66s} {'value':>9s} {'bound':>9s}  met")
     for label, value, bound, met, note in rows:
-        print(f"  {label:<66s} {value:9.2f} {bound:>9s}  {'yes' if met else 'NO '}  {note}")
-    results["targets"] = [dict(target=r[0], value=r[1], bound=r[2], met=bool(r[3]), note=r[4])
+        verdict = "   " if met is None else "yes" if met else "NO "
+        print(f"  {label:<66s} {value:9.2f} {bound:>9s}  {verdict}  {note}")
+    results["targets"] = [dict(target=r[0], value=r[1], bound=r[2],
+                               met=None if r[3] is None else bool(r[3]), note=r[4])
                           for r in rows]
 
 

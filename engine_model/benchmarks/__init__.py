@@ -191,6 +191,22 @@ def case_profile(path, speed_rpm: float, cycles: int = 1, settle: int = 1,
                 work=dict(traj.stats.get("work", {})), sys=sys_)
 
 
+def sweep_wall(path, speeds, phases, cycles: int, settle: int = 1, workers: int = 2,
+               repeat: int = 1, load: str = "fip") -> float:
+    """Best wall time (s) of the FIP phasing study's sweep alone (sweep(): its cases, case
+    files and summary; not the study's ranking and charts), each run into a fresh folder."""
+    from ..sweep import sweep
+
+    def once():
+        with tempfile.TemporaryDirectory(prefix="engine-model-sweep-") as tmp:
+            sweep(path, phases={load: [float(p) for p in phases]},
+                  speeds=[float(s) for s in speeds], cycles=cycles, settle=settle,
+                  out=Path(tmp) / "sweep", workers=workers, solver={"backend": "compiled"},
+                  progress=False)
+    wall, _ = best_of(repeat, once)
+    return wall
+
+
 def study_wall(path, speeds, phases, cycles: int, settle: int = 1, workers: int = 2,
                repeat: int = 1) -> float:
     """Best wall time (s) of the FIP phasing study, each run into a fresh folder."""
