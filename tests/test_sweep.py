@@ -107,6 +107,39 @@ def test_bad_sweeps_are_refused(tmp_path):
                    t_end=0.1)
 
 
+# --- scheduling ------------------------------------------------------------------------------
+
+def test_local_workers_get_a_queued_case_only_while_more_are_left_than_workers():
+    """The driver's loop (give while backend.takes(pending)) on two workers whose pipes
+    accept anything: each holds at most JOBS_PER_WORKER cases, and the last cases wait
+    for an idle worker rather than in a busy one's queue."""
+    from collections import deque
+    from types import SimpleNamespace
+
+    from engine_model.sweep.backends import JOBS_PER_WORKER, LocalBackend
+
+    backend = object.__new__(LocalBackend)      # no processes: only the slots' queues
+    backend.slots = [SimpleNamespace(jobs=deque(), conn=SimpleNamespace(send=lambda job: None))
+                     for _ in range(2)]
+    pending = list(range(6))
+
+    def feed():
+        while pending and backend.takes(len(pending)):
+            backend.submit(pending.pop(0))
+        return [len(s.jobs) for s in backend.slots]
+
+    assert JOBS_PER_WORKER == 2                             # one running, one queued
+    assert feed() == [2, 2] and len(pending) == 2           # full: none takes more
+    backend.slots[0].jobs.popleft()                         # worker 0 finished a case
+    assert feed() == [1, 2] and len(pending) == 2           # 2 left, 2 workers: no queueing
+    backend.slots[0].jobs.popleft()                         # worker 0 idle
+    assert feed() == [1, 2] and len(pending) == 1           # the idle one takes one case
+    backend.slots[1].jobs.popleft()
+    assert feed() == [1, 1] and len(pending) == 1           # the last waits for an idle one
+    backend.slots[1].jobs.popleft()
+    assert feed() == [1, 1] and not pending
+
+
 # --- results ---------------------------------------------------------------------------------
 def test_local_sweep_summary(local_sweep):
     out, df = local_sweep

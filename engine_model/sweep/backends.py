@@ -18,6 +18,7 @@ from .worker import THREAD_ENV, run_case, serve, timeout_message
 
 
 WARM_UP_LIMIT = 300.0   # s a worker may take for its first compiled run (numba compiling)
+JOBS_PER_WORKER = 2     # cases given to one worker (thread) at a time: one running, one queued
 
 
 def kill_grace(case_timeout: float) -> float:
@@ -52,9 +53,9 @@ class _Slot:
 class LocalBackend:
     """Worker processes started with 'spawn' (never fork a process that holds Pinocchio
     objects or threads), one BLAS thread each, each fed through its own pipe with at most
-    two cases (one running, one queued: no wait for the driver between cases). A worker
-    dies with the driver (worker.die_with_parent), and a worker whose case overruns its
-    time limit by kill_grace is killed and replaced."""
+    JOBS_PER_WORKER cases (one running, one queued: no wait for the driver between cases).
+    A worker dies with the driver (worker.die_with_parent), and a worker whose case overruns
+    its time limit by kill_grace is killed and replaced."""
 
     name = "local"
 
@@ -76,17 +77,13 @@ class LocalBackend:
         self.slots = self.slots[:workers]
         return self
 
-    @property
-    def capacity(self) -> int:
-        return 2 * len(self.slots)
-
     def takes(self, pending: int) -> bool:
         """Whether a worker should get another case now, with ``pending`` cases left to
         give: an idle one always; a busy one (queued behind its running case) only while
         more are left than there are workers, so that at the end no case waits in one
         worker's queue while another worker idles."""
         least = min(len(s.jobs) for s in self.slots)
-        return least == 0 or (least < 2 and pending > len(self.slots))
+        return least == 0 or (least < JOBS_PER_WORKER and pending > len(self.slots))
 
     def _start(self) -> _Slot:
         mine, theirs = self.ctx.Pipe(duplex=True)
@@ -210,7 +207,7 @@ class DaskBackend:
             raise SweepError(f"cannot connect to the Dask scheduler at {address}: "
                              f"{one_line(exc)}") from None
         threads = sum(self.client.nthreads().values()) or 1
-        self.capacity = 2 * threads     # one queued case per worker thread
+        self.capacity = JOBS_PER_WORKER * threads
         self.case_timeout = case_timeout
         self.futures: dict = {}         # future -> (job, submitted at)
 
