@@ -21,7 +21,8 @@ from .rattle_speed import impact_impulse_by_speed
 from .results import load_run, save_run
 from .run import ContactEvents, Run
 from .simulate import simulate
-from .sweep import read_summary, sweep
+from . import sweep     # the package, callable as sweep.sweep (engine_model/sweep/__init__.py)
+from .sweep import read_summary
 from .tables import PeriodicTable
 from .version import __version__
 

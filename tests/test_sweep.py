@@ -107,6 +107,37 @@ def test_bad_sweeps_are_refused(tmp_path):
                    t_end=0.1)
 
 
+# --- the name engine_model.sweep: the package and the call ------------------------------------
+
+@pytest.mark.parametrize("code", [
+    "import engine_model.sweep.worker as w; assert w.__name__ == 'engine_model.sweep.worker'",
+    "import engine_model.sweep.driver as d; import engine_model as em; "
+    "assert em.sweep.sweep is d.sweep and em.sweep.driver is d",
+    "from engine_model.sweep import sweep; import engine_model.sweep.driver as d; "
+    "assert sweep is d.sweep",
+    "from engine_model import sweep; import engine_model as em; import sys; "
+    "assert sweep is em.sweep is sys.modules['engine_model.sweep'] and callable(sweep)",
+    # the call reaches driver.sweep: its own refusal of an unknown load, before any worker
+    f"from engine_model import sweep, NameLookupError\n"
+    f"try:\n    sweep({str(IDLER)!r}, phases={{'FIP': [0]}}, t_end=0.1, out='never')\n"
+    f"except NameLookupError as e:\n    assert 'valid loads: T1, T3' in str(e), e\n"
+    f"else:\n    raise AssertionError('no error')\n"
+    f"import os; assert not os.path.exists('never')",
+    "import inspect, pydoc, engine_model as em, engine_model.sweep.driver as d; "
+    "assert inspect.signature(em.sweep) == inspect.signature(d.sweep); "
+    "text = pydoc.render_doc(em.sweep, renderer=pydoc.plaintext); "
+    "assert 'sweep(model, phases' in text and d.sweep.__doc__.splitlines()[0] in text",
+])
+def test_engine_model_sweep_is_the_package_and_calls_the_function(code, tmp_path):
+    """Each form in a fresh interpreter (the failure was in the order of first imports:
+    engine_model.sweep bound to the function made ``import a.b.c as x`` look for c on it)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(ROOT)] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
+    done = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+
+
 # --- scheduling ------------------------------------------------------------------------------
 
 def test_local_workers_get_a_queued_case_only_while_more_are_left_than_workers():

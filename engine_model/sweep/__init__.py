@@ -20,8 +20,17 @@ Modules, each with one job (each imports only those above it):
     backends  local worker processes (killed at their time limit, dying with the driver)
               and Dask
     driver    sweep(): the loop that feeds a backend and stores what comes back
+
+The package is callable: ``engine_model.sweep(...)`` (the documented call, also after
+``from engine_model import sweep``) is ``engine_model.sweep.sweep(...)``, the function of
+driver, whose signature it shows. So the name ``sweep`` on engine_model stays this package
+and ``import engine_model.sweep.worker as w`` works.
 """
 from __future__ import annotations
+
+import inspect
+import sys
+import types
 
 from .backends import DaskBackend, LocalBackend, kill_grace, single_threaded_environment
 from .casefile import read_case_meta
@@ -43,3 +52,13 @@ __all__ = ["sweep", "plan_sweep", "read_summary", "read_case_meta", "parse_value
            "single_threaded_environment", "FAIL_ENV", "HANG_ENV", "TRACE_ENV", "THREAD_ENV",
            "STATUSES", "RETRYABLE", "SOLVER_KEYS", "MANIFEST_FORMAT", "MANIFEST_VERSION",
            "CASE_FORMAT_VERSION", "ENGINE_CYCLE", "SUMMARY_METADATA_KEY"]
+
+__signature__ = inspect.signature(sweep)    # what inspect.signature / help show for a call
+
+
+class _CallablePackage(types.ModuleType):
+    def __call__(self, *args, **kwargs):
+        return self.sweep(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
