@@ -1,8 +1,10 @@
 """Speed of models with a centrifugal pendulum absorber, in units of P (the thesis-method
 peer's wall time for the 6-DoF idler, 0.2 s, generic T1 load, RK45 rtol 1e-9), all measured
 in one run (docs/countermeasures.md). An absorber makes the mass matrix depend on the
-configuration, so its runs take the scipy path (Pinocchio's CRBA and non-linear effects at
-every right-hand side); the same train without it runs compiled.
+configuration, in the planar block of the gear that carries it only: the compiled loop solves
+that block per right-hand side (engine_model/mass_blocks.py, physics/planar_block.py), the
+scipy path evaluates it for one state at a time. Each row prints the backend that ran
+(run.stats["backend"]).
 
     python tools/bench_absorber.py [--duration 0.02]
 """
@@ -67,12 +69,14 @@ def main() -> None:
         folder = Path(tmp)
         plain, damped = medium_duty(folder, False), medium_duty(folder, True)
         em.simulate(plain, 1e-4, backend="compiled")             # compile outside the clock
-        rows = [("medium-duty i4, compiled", plain, "compiled"),
-                ("medium-duty i4, scipy", plain, "scipy"),
-                ("medium-duty i4 + cam absorber (scipy fallback)", damped, "auto")]
+        em.simulate(damped, 1e-4, backend="compiled")            # its block kernels too
+        rows = [("medium-duty i4", plain, "compiled"), ("medium-duty i4", plain, "scipy"),
+                ("medium-duty i4 + cam absorber", damped, "compiled"),
+                ("medium-duty i4 + cam absorber", damped, "scipy")]
         for label, model, backend in rows:
             wall, run = timed(em.simulate, model, args.duration, backend=backend)
             nfev = run.stats.get("nfev", 0)
+            label = f"{label}, {run.stats['backend']}"
             print(f"{label:<48} {args.duration:g} s simulated: {wall:7.2f} s = {wall / P:6.3f} P"
                   f" ({wall / args.duration * (4 * math.pi / abs(model.drives[0].speed)) / P:.2f}"
                   f" P per engine cycle), {nfev} rhs, {1e6 * wall / max(nfev, 1):.0f} us/rhs,"

@@ -47,13 +47,31 @@ def check(model: str, allow_outside: bool) -> None:
     from ..system import build_system
     sys_ = build_system(train)
     click.echo(train.describe())
-    click.echo(f"  mass matrix {'constant' if sys_.constant_mass else 'configuration-dependent'};"
-               f" nominal speeds (rad/s): " + ", ".join(
+    click.echo(f"  {mass_matrix_line(sys_)}")
+    click.echo("  nominal speeds (rad/s): " + ", ".join(
                    f"{n} {w:.6g}" for n, w, r in zip(sys_.joint_names, sys_.omega_nominal,
                                                     sys_.joint_rotational) if r))
     from ..journal_statics import journal_operating_points
     for point in journal_operating_points(sys_):       # at the nominal speed and mean loads
         click.echo(f"  {point.describe()}")
+
+
+def mass_matrix_line(sys_) -> str:
+    """Whether M depends on the configuration and, if so, which loop runs the model: the
+    compiled one solves varying planar blocks (pendulum absorbers) per right-hand side;
+    any other varying M goes to scipy (compiled/integrator.py)."""
+    if sys_.constant_mass:
+        return "mass matrix constant"
+    blocks = sys_.mass_blocks
+    if blocks is None:
+        return (f"mass matrix configuration-dependent, not in planar blocks "
+                f"({sys_.mass_blocks_note}): the compiled backend hands the run to scipy")
+    joints = "; ".join(", ".join(sys_.joint_names[i] for i in blocks.dof[blocks.block(b)])
+                       for b in range(blocks.count))
+    return (f"mass matrix configuration-dependent in {blocks.count} planar "
+            f"block{'s' if blocks.count > 1 else ''} ({joints}): the compiled backend runs "
+            f"the model, solving {'each block' if blocks.count > 1 else 'the block'} per "
+            f"right-hand side")
 
 
 @click.command()
