@@ -25,8 +25,8 @@ FORMAT = "engine_model.run"
 # 1 and 2 are still read
 FORMAT_VERSION = 3
 META_KEYS = ("model_name", "model_path", "model_file", "model_sha256", "package_version",
-             "referenced_files", "window", "speed_rpm", "keep", "keep_rate", "metrics",
-             "run_up")
+             "referenced_files", "window", "speed_rpm", "keep", "keep_rate", "keep_from",
+             "metrics", "run_up")
 _JSON_META = ("referenced_files", "window", "metrics", "run_up")
 KEEPS = ("full", "decimated", "metrics")
 DECIMATED_RATE = 2000.0     # samples/s a decimated record keeps by default (docs/results.md)
@@ -131,26 +131,49 @@ def select_rows(run: Run, rows) -> Run:
                                        for name in sample_fields(run)})
 
 
-def kept_samples(t: np.ndarray, keep: str, rate: float | None = None) -> np.ndarray:
+def kept_samples(t: np.ndarray, keep: str, rate: float | None = None,
+                 start: float | None = None) -> np.ndarray:
     """Rows of the samples ``t`` that ``keep`` keeps: every one ("full"), those of kept_rows
-    and the last ("decimated", ``rate`` samples/s), or the first and the last ("metrics")."""
+    and the last ("decimated", ``rate`` samples/s; from ``start`` s on when given: the
+    trajectory of a sweep case's last measured cycle), or the first and the last
+    ("metrics")."""
     rate = check_keep(keep, rate)
     n = len(t)
     if keep == "full":
         return np.arange(n)
     if keep == "metrics":
         return np.unique([0, n - 1])
-    return np.union1d(kept_rows(t, float(t[0]), rate, -np.inf)[0], [n - 1])
+    first = 0 if start is None else min(int(np.searchsorted(t, start, "left")), n - 1)
+    t0 = float(t[first]) if start is None else float(start)
+    return np.union1d(kept_rows(t[first:], t0, rate, -np.inf)[0] + first, [n - 1])
 
 
-def decimated(run: Run, keep: str, rate: float | None = None) -> Run:
+def check_keep_from(start, keep: str) -> float | None:
+    """``start`` (s) of a decimated trajectory as a float, or None; refused unless finite
+    and with keep "decimated"."""
+    from .errors import EngineModelError
+    if start is None:
+        return None
+    if keep != "decimated":
+        raise EngineModelError(f"keep_from applies to keep 'decimated' only, not '{keep}'")
+    if isinstance(start, bool) or not (isinstance(start, (int, float)) and np.isfinite(start)):
+        raise EngineModelError(f"keep_from must be a time in s, got {start!r}")
+    return float(start)
+
+
+def decimated(run: Run, keep: str, rate: float | None = None,
+              start: float | None = None) -> Run:
     """The samples of ``run`` that ``keep`` keeps (kept_samples); meta says which."""
     import dataclasses
     rate = check_keep(keep, rate)
+    start = check_keep_from(start, keep)
     if keep == "full":      # (a run read from a decimated file stays what it is)
         return dataclasses.replace(run, meta={"keep": "full", "keep_rate": 0.0, **run.meta})
-    return dataclasses.replace(select_rows(run, kept_samples(run.t, keep, rate)),
-                               meta={**run.meta, "keep": keep, "keep_rate": rate})
+    meta = {**run.meta, "keep": keep, "keep_rate": rate}
+    if start is not None:
+        meta["keep_from"] = start
+    return dataclasses.replace(select_rows(run, kept_samples(run.t, keep, rate, start)),
+                               meta=meta)
 
 
 def save_run(run: Run, path: str | Path, keep: str = "full", output_rate: float | None = None,
@@ -165,15 +188,16 @@ def save_run(run: Run, path: str | Path, keep: str = "full", output_rate: float 
 
 
 def run_image(run: Run, keep: str = "full", output_rate: float | None = None,
-              impacts: dict | None = None, finish=None) -> bytes:
-    """The bytes of the result file save_run writes. ``finish(f, written)`` is called last
+              impacts: dict | None = None, finish=None, keep_from: float | None = None) -> bytes:
+    """The bytes of the result file save_run writes (``keep_from``: a decimated trajectory
+    from that time on, kept_samples' start). ``finish(f, written)`` is called last
     with the open h5py File and {path: values} of every dataset written, as the file gives
     them back (a sweep's worker seals its case file there, hashing what it wrote rather
     than reading each dataset back through h5py)."""
     import io
 
     import h5py
-    run = decimated(run, keep, output_rate)
+    run = decimated(run, keep, output_rate, keep_from)
     buffer = io.BytesIO()
     with h5py.File(buffer, "w") as f:
         log = DatasetLog(f)
@@ -218,10 +242,12 @@ def write_impacts(f, impacts: dict, resizable: bool = False) -> None:
     the streamed file appends to them)."""
     n = len(impacts["impact_time"])
     shape = dict(maxshape=(None,), chunks=True) if resizable else {}
-    index = f.create_dataset("impact", data=np.arange(n), **shape)
+    index = f.create_dataset("impact", data=np.arange(n), **(shape or compression(
+        np.arange(n))))
     index.make_scale("impact")
     for name, (units, text) in IMPACT_COLUMNS.items():
-        ds = f.create_dataset(name, data=np.asarray(impacts[name]), **shape)
+        data = np.asarray(impacts[name])
+        ds = f.create_dataset(name, data=data, **(shape or compression(data)))
         ds.attrs["units"] = units
         ds.attrs["long_name"] = text
         ds.dims[0].attach_scale(index)
@@ -284,6 +310,18 @@ def compresses(data: np.ndarray) -> bool:
     return len(zlib.compress(shuffled, 1)) < COMPRESSED_SIZE * len(shuffled)
 
 
+SMALL_SERIES = 512          # values below which a series is stored as it is
+
+
+def compression(data: np.ndarray) -> dict:
+    """create_dataset's options for ``data``: gzip level 1 with the shuffle filter when it
+    is numeric, has SMALL_SERIES values or more and compresses (gzip level 1: within 2 % of
+    level 4's size on these float series, 1.5x faster); else none."""
+    if data.dtype.kind not in "biuf" or data.size < SMALL_SERIES or not compresses(data):
+        return {}
+    return dict(compression="gzip", compression_opts=1, shuffle=True)
+
+
 def _write(f, run: Run, resizable: bool = False, optional: tuple[str, ...] = ()) -> None:
     """``run`` into the open file ``f``; ``resizable``: the series on the time and event
     dimensions can grow (chunked, compressed), for a file written while the run runs."""
@@ -294,7 +332,8 @@ def _write(f, run: Run, resizable: bool = False, optional: tuple[str, ...] = ())
     growing = ("time", "event") if resizable else ()
     scales = {}
     for name, values in dims.items():
-        extra = dict(maxshape=(None,), chunks=(STREAM_CHUNK,)) if name in growing else {}
+        extra = (dict(maxshape=(None,), chunks=(STREAM_CHUNK,)) if name in growing else
+                 compression(values))
         ds = f.create_dataset(name, data=values, **extra)
         ds.make_scale(name)
         scales[name] = ds
@@ -307,14 +346,13 @@ def _write(f, run: Run, resizable: bool = False, optional: tuple[str, ...] = ())
         data = np.asarray(getattr(run, attr))
         if data.ndim != len(dim_names):
             data = data.reshape(tuple(len(dims[d]) for d in dim_names))
-        big = dim_names[0] in growing or (data.size > 4096 and compresses(data))
-        extra = {}
         if dim_names[0] in growing:
             extra = dict(maxshape=(None,) + data.shape[1:],
-                         chunks=(STREAM_CHUNK,) + tuple(max(n, 1) for n in data.shape[1:]))
-        # gzip level 1: within 2 % of level 4's size on these float series, 1.5x faster
-        ds = f.create_dataset(name, data=data, compression="gzip" if big else None,
-                              compression_opts=1 if big else None, shuffle=big, **extra)
+                         chunks=(STREAM_CHUNK,) + tuple(max(n, 1) for n in data.shape[1:]),
+                         compression="gzip", compression_opts=1, shuffle=True)
+        else:
+            extra = compression(data)
+        ds = f.create_dataset(name, data=data, **extra)
         ds.attrs["units"] = units
         ds.attrs["long_name"] = text
         for axis, dim in enumerate(dim_names):
@@ -434,7 +472,7 @@ def load_run(path: str | Path) -> Run:
                     value = f.attrs[key]
                     value = os.fsdecode(value) if isinstance(value, bytes) else value
                     meta[key] = (json.loads(value) if key in _JSON_META else value)
-                    if key in ("speed_rpm", "keep_rate"):
+                    if key in ("speed_rpm", "keep_rate", "keep_from"):
                         meta[key] = None if value == "" else float(value)
             meta.setdefault("keep", "full")
             joints = text("joint")

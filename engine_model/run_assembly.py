@@ -54,9 +54,9 @@ def trim(traj: Trajectory, t0: float) -> Trajectory:
 
 
 def assemble_run(model: GearTrain, sys: System, traj: Trajectory, keep: str = "full",
-                 keep_rate: float | None = None) -> Run:
+                 keep_rate: float | None = None, keep_from: float | None = None) -> Run:
     """The Run of ``traj``. ``keep`` other than "full": the energies and the load torques
-    only at the samples a record of that keep (and ``keep_rate``) keeps
+    only at the samples a record of that keep (and ``keep_rate``, ``keep_from``) keeps
     (results.kept_samples), NaN at the others, for a caller that keeps no others (a sweep
     case's file; its impact table needs the contact elements' series at every sample).
     Each sample's values are those of "full" (elementwise laws), but for the matrix
@@ -68,7 +68,8 @@ def assemble_run(model: GearTrain, sys: System, traj: Trajectory, keep: str = "f
     F, _, f, _, d, rate = element_forces(sys, traj.state, k)
     ratio = np.broadcast_to(ramp_clock(sys.ramp, traj.t)[1], traj.t.shape)
     a = joint_accelerations(sys, traj.t, k, traj.xdot)
-    rows = slice(None) if keep == "full" else kept_samples(traj.t, keep, keep_rate)
+    rows = (slice(None) if keep == "full" else
+            kept_samples(traj.t, keep, keep_rate, keep_from))
     q, t = k.q[rows], traj.t[rows]
     kinetic, potential = np.full(traj.t.shape, np.nan), np.full(traj.t.shape, np.nan)
     kinetic[rows] = RightHandSide(sys, traj.state[0]).kinetic_energy(q, k.v[rows])

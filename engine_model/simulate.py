@@ -43,7 +43,8 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
              window: tuple[float, float] | None = None, record: str = "all",
               initial: str = "file", time_limit: float | None = None, progress=False,
               sink=None, chunk_rows: int = 4096, keep: str = "full",
-             keep_rate: float | None = None, **settings) -> Run:
+             keep_rate: float | None = None, keep_from: float | None = None,
+             **settings) -> Run:
     """Integrate ``model`` from ``t_start`` to ``t_end`` (s) and return a Run.
 
     For engine models (one drive): ``speed_rpm`` runs the drive at that speed (its {rpm}
@@ -82,8 +83,8 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
     ``keep`` (results.KEEPS): "full" (the default) computes every output at every sample;
     "decimated" or "metrics" the energies and the load torques only at the samples a file
     of that keep keeps (results.kept_samples at ``keep_rate``, samples/s, default
-    results.DECIMATED_RATE; NaN at the others), for a caller that writes such a file
-    (save_run or run_image with that keep and rate).
+    results.DECIMATED_RATE, from ``keep_from`` s on when given; NaN at the others), for a
+    caller that writes such a file (save_run or run_image with that keep, rate and start).
     """
     from .errors import EngineModelError, SolverError
     if time_limit is not None and (isinstance(time_limit, bool) or not (
@@ -134,10 +135,11 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
         raise EngineModelError(f"unknown record '{record}'; choose one of {', '.join(RECORDS)}")
     if sink is not None and record != "all":
         raise EngineModelError("a sink receives every sample: record must be 'all'")
-    from .results import check_keep
+    from .results import check_keep, check_keep_from
     check_keep(keep, keep_rate, "keep_rate")
     if keep_rate is not None and keep != "decimated":
         raise EngineModelError(f"keep_rate applies to keep 'decimated' only, not '{keep}'")
+    keep_from = check_keep_from(keep_from, keep)
     if sink is not None and keep != "full":
         raise EngineModelError("a sink receives every sample: keep must be 'full'")
     if run_up is not None:
@@ -166,7 +168,9 @@ def simulate(model: GearTrain, t_end: float | None = None, *, t_start: float = 0
                         f"{traj.stats['aborted_at']:.9g} s")
     if record == "window" and window is not None:
         traj = trim(traj, window[0])
-    run = assemble_run(model, sys, traj, keep, keep_rate)
+    run = assemble_run(model, sys, traj, keep, keep_rate, keep_from)
+    if keep_from is not None:            # what run_image must be given for these rows
+        run.meta["keep_from"] = keep_from
     run.meta["window"] = list(window) if window else [float(t_start), float(t_end)]
     run.meta["speed_rpm"] = model.speed_rpm if run_up is None else None
     if run_up is not None:

@@ -170,6 +170,57 @@ def test_per_cycle_impulses_come_back_from_the_small_files(tree, tmp_path):
     assert rated
 
 
+def test_a_case_in_cycles_keeps_its_last_cycle_every_event_and_the_same_summary(tree,
+                                                                             tmp_path):
+    """A case measured in engine cycles keeps by default the trajectory of its last measured
+    cycle, CYCLE_SAMPLES samples of it (its file's size then grows with the cycles only by
+    their contact events and impacts), every contact change and impact of the whole window,
+    and the summary recomputed from the file is the sweep's bit for bit. The kept rows are
+    kept_samples' of the full run from the last cycle's start, with the energies computed
+    at each of them; a keep_rate keeps the whole window at that rate instead."""
+    from engine_model.results import kept_samples
+    from engine_model.sweep.worker import CYCLE_SAMPLES
+    model = tree.variant(
+        "gear_pair_backlash.urdf", "pair_drive.urdf",
+        ('<em:load name="T2" joint="gear2_rot" torque="26.72"/>',
+         '<em:drive joint="gear2_rot" speed="62.831"/>'))
+    timing = dict(phases={"T1": [0.0]}, speeds=[1200.0], cycles=3, settle=0.1, workers=1)
+    out = tmp_path / "last"
+    df = sweep(model, out=out, **timing)
+    row = df.iloc[0]
+    assert row["status"] == "ok" and row["impulse_total"] > 0
+    t0, t1 = row["window_start"], row["window_end"]
+    cycle = (t1 - t0) / 3
+    kept = em.load_run(out / row["file"])
+    rate = CYCLE_SAMPLES / cycle
+    assert kept.meta["keep"] == "decimated" and kept.meta["keep_rate"] == rate
+    assert kept.meta["keep_from"] == t1 - cycle
+    full = em.simulate(em.load_model(model).with_load_phase("T1", 0.0), speed_rpm=1200.0,
+                       cycles=3, settle=0.1, record="window")
+    rows = kept_samples(full.t, "decimated", rate, t1 - cycle)
+    assert full.t[rows[0]] >= t1 - cycle and rows[-1] == len(full.t) - 1
+    # one sample per bin of 1 / rate from the cycle's start to its end (both bins included)
+    # and the last sample
+    assert len(rows) <= CYCLE_SAMPLES + 2
+    for name in ("t", "positions", "velocities", "forces", "states"):
+        np.testing.assert_array_equal(getattr(kept, name), getattr(full, name)[rows],
+                                      err_msg=name)
+    assert np.isfinite(kept.kinetic_energy).all() and np.isfinite(kept.load_torques).all()
+    in_window = full.event_t >= t0
+    np.testing.assert_array_equal(kept.event_t, full.event_t[in_window])
+    assert kept.event_t[0] < t1 - cycle          # changes of every cycle, not only the last
+    again = recomputed_row(out, row, settings_of(df), cycles=3.0)
+    for column, value in again.items():
+        expected = row[column]
+        assert value == expected or (value != value and expected != expected), column
+    whole = tmp_path / "whole"
+    df = sweep(model, out=whole, solver={"keep_rate": 400.0}, **timing)
+    kept = em.load_run(whole / df.iloc[0]["file"])
+    assert "keep_from" not in kept.meta and kept.meta["keep_rate"] == 400.0
+    np.testing.assert_array_equal(kept.t, full.t[kept_samples(full.t, "decimated", 400.0)])
+    assert kept.t[0] < t1 - cycle
+
+
 def test_a_bad_keep_is_refused(tmp_path):
     from engine_model.cli import main
     with pytest.raises(SweepError, match=r"^unknown keep 'some'; choose one of full, "
@@ -273,6 +324,12 @@ def test_a_bad_keep_of_simulate_is_refused():
     with pytest.raises(em.EngineModelError, match=r"^a sink receives every sample: keep "
                                                   r"must be 'full'$"):
         em.simulate(model, SHORT["t_end"], keep="decimated", sink=lambda piece: None)
+    with pytest.raises(em.EngineModelError, match=r"^keep_from applies to keep 'decimated' "
+                                                  r"only, not 'metrics'$"):
+        em.simulate(model, SHORT["t_end"], keep="metrics", keep_from=0.01)
+    with pytest.raises(em.EngineModelError, match=r"^keep_from must be a time in s, got "
+                                                  r"nan$"):
+        em.simulate(model, SHORT["t_end"], keep="decimated", keep_from=float("nan"))
 
 
 def test_a_metrics_only_record_keeps_the_ends_the_changes_and_the_impacts(tmp_path):

@@ -16,12 +16,14 @@ from .base import v_min_option as _v_min
 
 keep_option = click.option(
     "--keep", type=click.Choice(["decimated", "full", "metrics"]), default=None,
-    help="Samples case files keep: 2000 per second (decimated), every one (full), or the "
-         "first and last (metrics); always the contact changes, the impacts and the metrics "
-         "[default: decimated].")
+    help="Samples case files keep: a trajectory (decimated: the last measured cycle, 180 "
+         "samples of it, with --cycles; 2000 per second with --t-end), every one (full), or "
+         "the first and last (metrics); always the contact changes, the impacts and the "
+         "metrics [default: decimated].")
 keep_rate_option = click.option(
     "--keep-rate", type=float, default=None,
-    help="Samples per second a decimated case file keeps [default: 2000].")
+    help="Samples per second a decimated case file keeps, over the whole window [default: "
+         "180 per engine cycle of the last one with --cycles, 2000 with --t-end].")
 
 
 @click.command("sweep")

@@ -38,6 +38,10 @@ HOOKS = (TRACE_ENV, FAIL_ENV, HANG_ENV)
 # the matrix products of a case's outputs took 4x longer with two workers running
 THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 CHANGED = "changed"     # a record status that is no outcome: the inputs changed under the sweep
+# samples of the last measured cycle a case file keeps by default (4 deg of crank angle): with
+# the contact events and the impact table of the whole window a 1 + 8 case of the reference
+# engine stays below 1 MB down to 600 rpm (docs/results.md, "Case files")
+CYCLE_SAMPLES = 180
 
 
 class InputsChanged(SweepError):
@@ -190,14 +194,19 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
             record["startup_time"] = startup
         options = dict(job["solver"])
         keep = options["keep"] = options.get("keep", "full")
+        cycle = measured_cycle(job)
+        last_cycle = keep == "decimated" and "keep_rate" not in options and cycle is not None
+        if last_cycle:      # the trajectory of the last measured cycle (CYCLE_SAMPLES)
+            options["keep_rate"] = CYCLE_SAMPLES / cycle
         if limit is not None:   # what is left of the case's time after reading the model
             options["time_limit"] = max(limit - (time.perf_counter() - wall), 1e-3)
         auto = job.get("auto")
         if auto:
-            run, per_cycle = simulate_auto(model, job, options, simulate)
+            run, per_cycle = simulate_auto(model, job, options, simulate, last_cycle)
         else:
+            tail = {"keep_from": job["window"][1] - cycle} if last_cycle else {}
             run = simulate(model, job["t_end"], window=tuple(job["window"]), check=False,
-                           **options)
+                           **options, **tail)
             per_cycle = None
         if limit is not None and run.status != 0 and run.message.startswith("time limit of"):
             record.update(status="timeout", message=timeout_message(
@@ -222,7 +231,7 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
         # as the file stores it (JSON): the driver need not open the file to read it back
         record["case_meta"] = json.loads(json.dumps(case_meta))
         data = run_image(run, keep=keep, output_rate=options.get("keep_rate"), impacts=table,
-                         finish=seal_written)
+                         finish=seal_written, keep_from=run.meta.get("keep_from"))
         record.update(status="ok" if run.status == 0 else "failed",
                       message="" if run.status == 0 else run.message, h5=data)
     except InputsChanged as exc:
@@ -233,6 +242,14 @@ def run_case(job: dict, notify=lambda *message: None) -> dict:
         _trace("end", job)
         record["wall_time"] = time.perf_counter() - wall
     return record
+
+
+def measured_cycle(job: dict) -> float | None:
+    """One engine cycle of a case (s) when its window is measured in cycles, else None."""
+    start, end = (float(t) for t in job["window"])
+    if job.get("auto"):
+        return (end - start) / job["auto"]["max_cycles"]
+    return (end - start) / job["cycles"] if job.get("cycles") else None
 
 
 def case_window(run, window) -> tuple[float, float]:
@@ -258,20 +275,23 @@ def case_metrics(run, settings: dict, window, cycles=None, with_table: bool = Fa
     return (table, metrics) if with_table else metrics
 
 
-def simulate_auto(model, job: dict, options: dict, simulate):
+def simulate_auto(model, job: dict, options: dict, simulate, last_cycle: bool = False):
     """``cycles="auto"``: the settling and MIN_CYCLES cycles, then one cycle at a time,
     each continued from the final state of the one before (nothing recomputed), until
     confidence.enough_cycles says the total's interval is narrow enough (or max_cycles).
-    Returns the last block's Run (what the case file keeps) and the metrics of every
-    measured cycle (``cycles_run``: how many it took)."""
+    Returns the last block's Run (what the case file keeps; ``last_cycle``: its samples for
+    the file from its last cycle on) and the metrics of every measured cycle (``cycles_run``:
+    how many it took)."""
     from ..confidence import MIN_CYCLES, enough_cycles
     auto, settings = job["auto"], job["metrics"]
     started, limit = time.perf_counter(), options.get("time_limit")
     t_first, t_last = (float(t) for t in job["window"])
     cycle = (t_last - t_first) / auto["max_cycles"]
     n = min(MIN_CYCLES, auto["max_cycles"])
+    def tail(end):
+        return {"keep_from": end - cycle} if last_cycle else {}
     run = simulate(model, t_first + n * cycle, window=(t_first, t_first + n * cycle),
-                   check=False, **options)
+                   check=False, **options, **tail(t_first + n * cycle))
     if run.status != 0:
         return run, None
     metrics = case_metrics(run, settings, (t_first, t_first + n * cycle), n)
@@ -282,7 +302,7 @@ def simulate_auto(model, job: dict, options: dict, simulate):
                                                     1e-3)}
         start, end = float(run.t[-1]), t_first + (n + 1) * cycle
         run = simulate(model, end, t_start=start, initial=run, window=(start, end),
-                       check=False, **options)
+                       check=False, **options, **tail(end))
         if run.status != 0:
             return run, None
         block = case_metrics(run, settings, (start, end), 1)
