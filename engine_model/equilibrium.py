@@ -35,19 +35,23 @@ equilibrium (q0 moved by it, so the deviation state still starts at 0).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from .errors import EngineModelError
 from .physics.contact import contact_state
+from .physics.journal import film_coefficients, journal_deflection, static_eccentricity
 from .physics.tables import periodic_spline_mean
-from .rhs import RightHandSide, kinematics, stiffness_factors
+from .rhs import RightHandSide, journal_film_forces, kinematics, stiffness_factors
 from .system import System
 
 MAX_STATE_ROUNDS = 50
 MAX_NEWTON = 30
 STEP_TOL = 1e-13          # rad or m: Newton has converged when no joint moves more
 RESIDUAL_RTOL = 1e-9      # residual / force scale accepted at the end
+HELD_STIFFNESS = 1e13     # N/m: the spring that holds a journal centred (held_journal_loads)
+CENTRE_EPS = 1e-9         # the eccentricity ratio the film's stiffness is taken at in the centre
 
 
 def load_means(sys: System) -> np.ndarray:
@@ -72,8 +76,62 @@ def _static_system(sys: System) -> System:
         load_harmonics=tuple(np.zeros((0, 4)) for _ in sys.load_names))
 
 
+def held_journal_loads(sys: System, t_start: float = 0.0) -> np.ndarray:
+    """(njournal, 2): the force (N, on x and y) the rest of the train puts on each journal in
+    the static equilibrium of the mean loads with every journal held centred by a stiff
+    spring (HELD_STIFFNESS on x and y, in place of its film: it moves the journal by
+    W / HELD_STIFFNESS, below a nanometre for kilonewtons, so the tooth forces are those of
+    a centred journal): W = HELD_STIFFNESS (x, y)."""
+    dofs = np.concatenate([sys.journal_x_dof, sys.journal_y_dof])
+    held = dataclasses.replace(
+        sys, spring_dof=np.concatenate([sys.spring_dof, dofs]),
+        spring_stiffness=np.concatenate([sys.spring_stiffness,
+                                         np.full(len(dofs), HELD_STIFFNESS)]),
+        spring_damping=np.concatenate([sys.spring_damping, np.zeros(len(dofs))]),
+        spring_preload=np.concatenate([sys.spring_preload, np.zeros(len(dofs))]),
+        journal_viscosity=np.zeros(len(sys.journal_element)))
+    phi, _ = _solve(held, float(t_start), place_journals=False)
+    q = sys.q0 + sys.omega_nominal * t_start + phi
+    return HELD_STIFFNESS * np.column_stack([q[sys.journal_x_dof], q[sys.journal_y_dof]])
+
+
+def journal_film_stiffness(sys: System, q: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """(njournal, 2, 2): K = -dF/d(x, y) (N/m) of each journal's static film (no deviation
+    velocity, the journal turning at omega, rad/s) at the joint positions q (nv,), the force
+    film_force gives there: film_coefficients' (r, t) matrix turned to (x, y),
+    K_xy = R K_rt R^T with R = [e_r e_t] (its columns: a step along e_r changes eps, one
+    along e_t turns the force with the line of centres). Beyond the eccentricity limit the
+    film force is held along the line of centres: no radial column, and the turning column
+    (F_t / e, -F_r / e) of the held force over the actual e. At the centre the limit
+    eps -> 0, where K is finite and the same in every frame (the cross-coupled
+    K0 omega pi / (4 c)): film_coefficients at CENTRE_EPS. 0 without a film or speed."""
+    out = np.zeros((len(sys.journal_element), 2, 2))
+    for i, (jx, jy) in enumerate(zip(sys.journal_x_dof, sys.journal_y_dof)):
+        if sys.journal_viscosity[i] == 0.0 or omega[i] == 0.0:
+            continue
+        c, limit = sys.journal_clearance[i], sys.journal_eccentricity_limit[i]
+        e, _, ux, uy = journal_deflection(q[jx], q[jy], 0.0, 0.0)
+        eps = e / c
+        K, _ = film_coefficients(min(max(eps, CENTRE_EPS), limit), omega[i],
+                                 **journal_film(sys, i))
+        if eps > limit:
+            K[:, 0] = 0.0
+            K[:, 1] *= limit / eps
+        R = np.array([[ux, -uy], [uy, ux]])
+        out[i] = R @ K @ R.T
+    return out
+
+
+def journal_film(sys: System, i: int) -> dict:
+    """Journal i's film numbers as physics/journal.py's functions take them (SI)."""
+    return dict(viscosity=float(sys.journal_viscosity[i]), length=float(sys.journal_length[i]),
+                diameter=float(sys.journal_diameter[i]),
+                clearance=float(sys.journal_clearance[i]))
+
+
 def _stiffness(sys: System, state: np.ndarray, k, free: np.ndarray) -> np.ndarray:
-    """K = sum_j k_j f_j g_j^T g_j + diag(k_s) on the free joints (N m/rad, N/m)."""
+    """K = sum_j k_j f_j g_j^T g_j + diag(k_s) + the journals' on the free joints (N m/rad,
+    N/m)."""
     G = np.where((state < 0)[:, None], sys.mesh_jacobian_back, sys.mesh_jacobian).copy()
     for j in np.flatnonzero(sys.mesh_cam_dof >= 0):
         G[j, sys.mesh_cam_dof[j]] += k.cam_slope[j]
@@ -81,7 +139,76 @@ def _stiffness(sys: System, state: np.ndarray, k, free: np.ndarray) -> np.ndarra
     kj = np.where(state != 0, sys.mesh_stiffness * f, 0.0)
     K = (G.T * kj) @ G
     np.add.at(K, (sys.spring_dof, sys.spring_dof), sys.spring_stiffness)
+    if sys.has_journals:
+        film = journal_film_stiffness(sys, k.q, k.v[sys.journal_rotation_dof])
+        for i, j in enumerate(sys.journal_element):
+            block = film[i]
+            if state[j] != 0:         # the dry contact -F u: k u u^T + F / e (1 - u u^T)
+                u = np.array([k.journal_ux[i], k.journal_uy[i]])
+                e = k.d[j]
+                spring = sys.mesh_stiffness[j] * (e - sys.mesh_half_backlash[j])
+                block = (block + sys.mesh_stiffness[j] * np.outer(u, u)
+                         + spring / e * (np.eye(2) - np.outer(u, u)))
+            dofs = [sys.journal_x_dof[i], sys.journal_y_dof[i]]
+            K[np.ix_(dofs, dofs)] += block
     return K[np.ix_(free, free)]
+
+
+def _journal_start(sys: System, t: float, x: np.ndarray, state: np.ndarray) -> None:
+    """Newton's start for the journals (module docstring), in place: each where the closed
+    form puts it under the load it carries centred (held_journal_loads), its dry contact
+    apart; on the bushing (e = c, the contact closed) where that load exceeds the film's at
+    the eccentricity limit, or without a film (then e = c + W / k)."""
+    loads = held_journal_loads(sys, t)
+    base = sys.q0 + sys.omega_nominal * t
+    omega = kinematics(sys, t, x).v[sys.journal_rotation_dof]
+    for i, j in enumerate(sys.journal_element):
+        load = float(np.hypot(*loads[i]))
+        film = sys.journal_viscosity[i] != 0.0 and omega[i] != 0.0
+        c, limit = sys.journal_clearance[i], sys.journal_eccentricity_limit[i]
+        if load == 0.0:
+            if not film:              # a dry journal without a load stays where it is
+                continue
+            e = turn = 0.0
+        elif film:
+            eps, attitude = static_eccentricity(load, omega[i], **journal_film(sys, i))
+            state[j] = 0
+            if eps > limit:
+                eps, attitude = 1.0, math.atan2(math.pi * math.sqrt(1 - limit ** 2),
+                                                4 * limit)
+                state[j] = 1
+            e, turn = eps * c, math.copysign(attitude, omega[i])
+        else:
+            e, turn = c + load / sys.mesh_stiffness[j], 0.0
+            state[j] = 1
+        ux, uy = loads[i] / load if load else (1.0, 0.0)
+        cos, sin = math.cos(turn), math.sin(turn)
+        for dof, at in ((sys.journal_x_dof[i], cos * ux - sin * uy),
+                        (sys.journal_y_dof[i], sin * ux + cos * uy)):
+            x[dof] = e * at - base[dof]
+
+
+def _journal_off_film(sys: System, state: np.ndarray, k, Q: np.ndarray, x: np.ndarray,
+                      t: float) -> bool:
+    """Move, in place, every journal that Newton put beyond its eccentricity limit with its
+    dry contact apart (the held film has no radial stiffness there, so no solve): onto the
+    bushing with its contact closed where the forces push it outwards, else back onto the
+    limit. True if one moved."""
+    moved = False
+    base = sys.q0 + sys.omega_nominal * t
+    for i, j in enumerate(sys.journal_element):
+        c, limit = sys.journal_clearance[i], sys.journal_eccentricity_limit[i]
+        e = k.d[j]
+        if state[j] != 0 or sys.journal_viscosity[i] == 0.0 or e <= limit * c:
+            continue
+        jx, jy = sys.journal_x_dof[i], sys.journal_y_dof[i]
+        ux, uy = k.journal_ux[i], k.journal_uy[i]
+        outwards = Q[jx] * ux + Q[jy] * uy > 0
+        e = c if outwards else limit * c
+        state[j] = 1 if outwards else 0
+        x[jx], x[jy] = e * ux - base[jx], e * uy - base[jy]
+        moved = True
+    return moved
 
 
 def static_equilibrium(sys: System, t_start: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -89,23 +216,33 @@ def static_equilibrium(sys: System, t_start: float = 0.0) -> tuple[np.ndarray, n
     docstring). Returns (phi, state): the deviation from the nominal position
     q0 + omega t_start of every joint (rad or m, 0 for the drives), and each element's
     contact state there. Raises EngineModelError if there is none or it does not converge."""
+    return _solve(sys, float(t_start), place_journals=True)
+
+
+def _solve(sys: System, t: float, place_journals: bool) -> tuple[np.ndarray, np.ndarray]:
+    """static_equilibrium, the journals started by _journal_start or where the file puts
+    them (held_journal_loads, whose springs hold them)."""
     st = _static_system(sys)
     nv = sys.nv
     free = np.setdiff1d(np.arange(nv), sys.drive_dof)
-    x = sys.initial_state()
-    t = float(t_start)
+    x = np.zeros(sys.nstate)          # every joint at its nominal speed
     k = kinematics(st, t, x)
     # start: position-implied states, every two-sided element with backlash on a flank
     state = np.where(st.mesh_switching,
                      contact_state(k.d, k.d_back, st.mesh_half_backlash, st.mesh_two_sided,
                                    st.mesh_drive_flank), 1)
     state = np.where((state == 0) & st.mesh_two_sided, 1, state).astype(np.int8)
+    if st.has_journals and place_journals:
+        _journal_start(st, t, x, state)
     rhs = RightHandSide(st, state)
     seen = set()
     for _ in range(MAX_STATE_ROUNDS):
         rhs.state = state
         for _ in range(MAX_NEWTON):
             k, F, Q, *_ = rhs.forces(t, x)
+            if st.has_journals and _journal_off_film(st, state, k, Q, x, t):
+                rhs.state = state
+                continue
             K = _stiffness(st, state, k, free)
             r = Q[free]
             # a joint nothing holds stays where it is if nothing loads it either
@@ -135,7 +272,9 @@ def static_equilibrium(sys: System, t_start: float = 0.0) -> tuple[np.ndarray, n
             onto > 0, k.d > st.mesh_half_backlash, k.d_back < -st.mesh_half_backlash)
         if not (pulls.any() or closes.any()):
             scale = max(1.0, np.max(np.abs(F)) * np.max(np.abs(st.mesh_jacobian), initial=0.0),
-                        np.max(np.abs(st.load_torque), initial=0.0))
+                        np.max(np.abs(st.load_torque), initial=0.0),
+                        np.max(np.abs(F[st.journal_element]), initial=0.0),
+                        np.max(np.abs(journal_film_forces(st, k.q, k.v)), initial=0.0))
             if np.max(np.abs(Q[free]), initial=0.0) > RESIDUAL_RTOL * scale:
                 raise EngineModelError("static equilibrium: the force balance did not converge")
             phi = x[:nv].copy()
