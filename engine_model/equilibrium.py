@@ -51,6 +51,7 @@ MAX_NEWTON = 30
 STEP_TOL = 1e-13          # rad or m: Newton has converged when no joint moves more
 RESIDUAL_RTOL = 1e-9      # residual / force scale accepted at the end
 HELD_STIFFNESS = 1e13     # N/m: the spring that holds a journal centred (held_journal_loads)
+MAX_HALVINGS = 60         # of a Newton step that would take a journal off its film
 CENTRE_EPS = 1e-9         # the eccentricity ratio the film's stiffness is taken at in the centre
 
 
@@ -155,60 +156,81 @@ def _stiffness(sys: System, state: np.ndarray, k, free: np.ndarray) -> np.ndarra
 
 
 def _journal_start(sys: System, t: float, x: np.ndarray, state: np.ndarray) -> None:
-    """Newton's start for the journals (module docstring), in place: each where the closed
-    form puts it under the load it carries centred (held_journal_loads), its dry contact
-    apart; on the bushing (e = c, the contact closed) where that load exceeds the film's at
-    the eccentricity limit, or without a film (then e = c + W / k)."""
+    """Newton's start for the journals (module docstring), in place: each placed by
+    _place_for under the load it carries centred (held_journal_loads)."""
     loads = held_journal_loads(sys, t)
-    base = sys.q0 + sys.omega_nominal * t
     omega = kinematics(sys, t, x).v[sys.journal_rotation_dof]
-    for i, j in enumerate(sys.journal_element):
-        load = float(np.hypot(*loads[i]))
-        film = sys.journal_viscosity[i] != 0.0 and omega[i] != 0.0
-        c, limit = sys.journal_clearance[i], sys.journal_eccentricity_limit[i]
-        if load == 0.0:
-            if not film:              # a dry journal without a load stays where it is
-                continue
-            e = turn = 0.0
-        elif film:
-            eps, attitude = static_eccentricity(load, omega[i], **journal_film(sys, i))
-            state[j] = 0
-            if eps > limit:
-                eps, attitude = 1.0, math.atan2(math.pi * math.sqrt(1 - limit ** 2),
-                                                4 * limit)
-                state[j] = 1
-            e, turn = eps * c, math.copysign(attitude, omega[i])
-        else:
-            e, turn = c + load / sys.mesh_stiffness[j], 0.0
-            state[j] = 1
-        ux, uy = loads[i] / load if load else (1.0, 0.0)
-        cos, sin = math.cos(turn), math.sin(turn)
-        for dof, at in ((sys.journal_x_dof[i], cos * ux - sin * uy),
-                        (sys.journal_y_dof[i], sin * ux + cos * uy)):
-            x[dof] = e * at - base[dof]
+    for i in range(len(sys.journal_element)):
+        _place_for(sys, i, loads[i], omega[i], x, state, t)
 
 
-def _journal_off_film(sys: System, state: np.ndarray, k, Q: np.ndarray, x: np.ndarray,
-                      t: float) -> bool:
-    """Move, in place, every journal that Newton put beyond its eccentricity limit with its
-    dry contact apart (the held film has no radial stiffness there, so no solve): onto the
-    bushing with its contact closed where the forces push it outwards, else back onto the
-    limit. True if one moved."""
-    moved = False
+def _place_for(sys: System, i: int, load: np.ndarray, omega: float, x: np.ndarray,
+               state: np.ndarray, t: float) -> bool:
+    """Journal i placed, in place, where the closed form puts it under the steady force
+    ``load`` (N, x and y) at film speed omega, its dry contact apart; on the bushing (e = c,
+    the contact closed) where the load exceeds the film's at the eccentricity limit (then
+    along the held film's attitude at the limit), or without a film (e = c + W / k).
+    Without a load a dry journal stays where it is, one with a film goes to the centre.
+    True if it is on the bushing."""
+    j = sys.journal_element[i]
+    size = float(np.hypot(*load))
+    film = sys.journal_viscosity[i] != 0.0 and omega != 0.0
+    c, limit = sys.journal_clearance[i], sys.journal_eccentricity_limit[i]
+    if size == 0.0:
+        if not film:
+            return False
+        e = turn = 0.0
+    elif film:
+        eps, attitude = static_eccentricity(size, omega, **journal_film(sys, i))
+        if eps > limit:
+            eps, attitude = 1.0, math.atan2(math.pi * math.sqrt(1 - limit ** 2), 4 * limit)
+        e, turn = eps * c, math.copysign(attitude, omega)
+    else:
+        e, turn = c + size / sys.mesh_stiffness[j], 0.0
+    state[j] = 1 if e >= c else 0
+    ux, uy = load / size if size else (1.0, 0.0)
+    cos, sin = math.cos(turn), math.sin(turn)
+    for dof, at in ((sys.journal_x_dof[i], cos * ux - sin * uy),
+                    (sys.journal_y_dof[i], sin * ux + cos * uy)):
+        x[dof] = e * at - (sys.q0[dof] + sys.omega_nominal[dof] * t)
+    return bool(state[j])
+
+
+def _keep_on_film(sys: System, state: np.ndarray, k, Q: np.ndarray, x: np.ndarray,
+                  free: np.ndarray, step: np.ndarray, t: float):
+    """Newton's step, halved until no journal with its dry contact apart leaves its film's
+    range eps <= limit (beyond it the held film has no radial stiffness), except a journal
+    the rest of the train pushes harder than its film can carry at the limit: that one is
+    placed on the bushing instead (_place_for, under that push). Returns (step, the
+    journals whose step was held, whether one went onto the bushing)."""
+    fx, fy = journal_film_forces(sys, k.q, k.v)
     base = sys.q0 + sys.omega_nominal * t
+    full = np.zeros(sys.nv)
+    full[free] = step
+    scale, limited, onto = 1.0, [], False
     for i, j in enumerate(sys.journal_element):
-        c, limit = sys.journal_clearance[i], sys.journal_eccentricity_limit[i]
-        e = k.d[j]
-        if state[j] != 0 or sys.journal_viscosity[i] == 0.0 or e <= limit * c:
+        omega = k.v[sys.journal_rotation_dof[i]]
+        if state[j] != 0 or sys.journal_viscosity[i] == 0.0 or omega == 0.0:
             continue
         jx, jy = sys.journal_x_dof[i], sys.journal_y_dof[i]
-        ux, uy = k.journal_ux[i], k.journal_uy[i]
-        outwards = Q[jx] * ux + Q[jy] * uy > 0
-        e = c if outwards else limit * c
-        state[j] = 1 if outwards else 0
-        x[jx], x[jy] = e * ux - base[jx], e * uy - base[jy]
-        moved = True
-    return moved
+        reach = sys.journal_eccentricity_limit[i] * sys.journal_clearance[i]
+
+        def beyond(f):
+            return np.hypot(base[jx] + x[jx] + f * full[jx],
+                            base[jy] + x[jy] + f * full[jy]) > reach
+        if not beyond(scale):
+            continue
+        push = np.array([Q[jx] - fx[i], Q[jy] - fy[i]])       # the rest of the train's
+        if static_eccentricity(float(np.hypot(*push)), omega, **journal_film(sys, i))[0] \
+                > sys.journal_eccentricity_limit[i]:
+            onto = _place_for(sys, i, push, omega, x, state, t)
+            continue
+        for _ in range(MAX_HALVINGS):
+            if not beyond(scale):
+                break
+            scale *= 0.5
+        limited.append(i)
+    return step * scale, limited, onto
 
 
 def static_equilibrium(sys: System, t_start: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -240,9 +262,6 @@ def _solve(sys: System, t: float, place_journals: bool) -> tuple[np.ndarray, np.
         rhs.state = state
         for _ in range(MAX_NEWTON):
             k, F, Q, *_ = rhs.forces(t, x)
-            if st.has_journals and _journal_off_film(st, state, k, Q, x, t):
-                rhs.state = state
-                continue
             K = _stiffness(st, state, k, free)
             r = Q[free]
             # a joint nothing holds stays where it is if nothing loads it either
@@ -258,10 +277,23 @@ def _solve(sys: System, t: float, place_journals: bool) -> tuple[np.ndarray, np.
             except np.linalg.LinAlgError:
                 raise EngineModelError("no static equilibrium: the stiffness matrix of the "
                                        "free joints is singular") from None
+            limited, onto = (), False
+            if st.has_journals:
+                step, limited, onto = _keep_on_film(st, state, k, Q, x, free, step, t)
+            if onto:                      # a film could not carry its journal: on the bushing
+                rhs.state = state
+                continue
             x[free] += step
-            if np.max(np.abs(step)) <= STEP_TOL * (1 + np.max(np.abs(x[free]))):
+            if not limited and np.max(np.abs(step)) <= STEP_TOL * (1 + np.max(np.abs(x[free]))):
                 break
         else:
+            if limited:
+                i = limited[0]
+                raise EngineModelError(
+                    f"static equilibrium: journal '{st.mesh_names[st.journal_element[i]]}' "
+                    f"is held at its eccentricity limit "
+                    f"{st.journal_eccentricity_limit[i]:g}: Newton's method did not "
+                    f"converge in {MAX_NEWTON} iterations")
             raise EngineModelError(f"static equilibrium: Newton's method did not converge in "
                                    f"{MAX_NEWTON} iterations")
         k, F, Q, *_ = rhs.forces(t, x)
@@ -287,6 +319,13 @@ def _solve(sys: System, t: float, place_journals: bool) -> tuple[np.ndarray, np.
         new[pulls & st.mesh_two_sided] *= -1
         new[pulls & ~st.mesh_two_sided] = 0
         new[closes] = onto[closes]
+        if st.has_journals:               # off the bushing: where the film carries the push
+            fx, fy = journal_film_forces(st, k.q, k.v)
+            for i, j in enumerate(st.journal_element):
+                if pulls[j] and st.journal_viscosity[i] != 0.0:
+                    push = F[j] * np.array([k.journal_ux[i], k.journal_uy[i]]) \
+                        - np.array([fx[i], fy[i]])
+                    _place_for(st, i, push, k.v[st.journal_rotation_dof[i]], x, new, t)
         state = new
     raise EngineModelError("static equilibrium: the contact states do not settle (no element "
                            "assignment balances the mean loads)")

@@ -2,26 +2,23 @@
 ``check`` prints (static eccentricity, attitude, Sommerfeld number, film stiffness).
 
 The bearing load W is the force the rest of the train puts on the journal in the static
-equilibrium of the mean loads (engine_model/equilibrium.py), found with each journal held
-by a stiff spring (STIFF, N/m, on x and y: it moves the journal by W / STIFF, below a
-nanometre for kilonewtons, so the tooth forces are those of a centred journal) in place
-of its film: W = STIFF (x, y). The film's speed is the gear's nominal speed. Then the
+equilibrium of the mean loads, found with each journal held centred by a stiff spring in
+place of its film (engine_model/equilibrium.py, held_journal_loads: the load of a centred
+journal, also where the film alone could not carry it). The film's speed is the gear's
+nominal speed. Then the
 closed forms of engine_model/physics/journal.py: eps and the attitude from W(eps), the
 Sommerfeld number S = mu N L D / W (R / c)^2 and the linearised stiffness K_ij (N/m) in
 the frame of the line of centres (r, t).
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from .equilibrium import static_equilibrium
+from .equilibrium import held_journal_loads, journal_film
 from .physics.journal import film_coefficients, sommerfeld, static_eccentricity
 from .system import System
-
-STIFF = 1e13        # N/m
 
 
 @dataclass(frozen=True)
@@ -51,23 +48,12 @@ def journal_operating_points(sys: System) -> list[JournalOperatingPoint]:
     """The operating point of every journal of ``sys`` (module docstring)."""
     if not sys.has_journals:
         return []
-    dofs = np.concatenate([sys.journal_x_dof, sys.journal_y_dof])
-    held = dataclasses.replace(
-        sys, spring_dof=np.concatenate([sys.spring_dof, dofs]),
-        spring_stiffness=np.concatenate([sys.spring_stiffness, np.full(len(dofs), STIFF)]),
-        spring_damping=np.concatenate([sys.spring_damping, np.zeros(len(dofs))]),
-        spring_preload=np.concatenate([sys.spring_preload, np.zeros(len(dofs))]),
-        journal_viscosity=np.zeros(len(sys.journal_element)))
-    phi, _ = static_equilibrium(held)
-    q = sys.q0 + phi
+    loads = np.hypot(*held_journal_loads(sys).T)
     out = []
     for i, element in enumerate(sys.journal_element):
-        load = STIFF * float(np.hypot(q[sys.journal_x_dof[i]], q[sys.journal_y_dof[i]]))
+        load = float(loads[i])
         speed = float(sys.omega_nominal[sys.journal_rotation_dof[i]])
-        film = dict(viscosity=float(sys.journal_viscosity[i]),
-                    length=float(sys.journal_length[i]),
-                    diameter=float(sys.journal_diameter[i]),
-                    clearance=float(sys.journal_clearance[i]))
+        film = journal_film(sys, i)
         name = sys.mesh_names[element]
         if film["viscosity"] == 0.0 or load == 0.0 or speed == 0.0:
             out.append(JournalOperatingPoint(name, speed, load, np.nan, np.nan, np.nan,
