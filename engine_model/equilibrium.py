@@ -331,6 +331,19 @@ def _solve(sys: System, t: float, place_journals: bool) -> tuple[np.ndarray, np.
                            "assignment balances the mean loads)")
 
 
+def journal_loads(sys: System, t_start: float = 0.0) -> np.ndarray:
+    """(njournal, 2): the force (N, on x and y) the rest of the train puts on each journal
+    at the static equilibrium at ``t_start``, the one its film and dry contact carry there
+    (film F and contact force F_c along -e_r: W = F_c e_r - F)."""
+    phi, state = static_equilibrium(sys, t_start)
+    x = np.zeros(sys.nstate)
+    x[:sys.nv] = phi
+    k, F, *_ = RightHandSide(_static_system(sys), state).forces(float(t_start), x)
+    fx, fy = journal_film_forces(sys, k.q, k.v)
+    contact = F[sys.journal_element]
+    return np.column_stack([contact * k.journal_ux - fx, contact * k.journal_uy - fy])
+
+
 def static_start(sys: System, t_start: float = 0.0) -> System:
     """``sys`` with its nominal motion moved to the static equilibrium at ``t_start``: q0 +
     phi, so that a run's deviation state starts at 0 there, and every joint at its nominal

@@ -2,11 +2,9 @@
 ``check`` prints (static eccentricity, attitude, Sommerfeld number, film stiffness).
 
 The bearing load W is the force the rest of the train puts on the journal in the static
-equilibrium of the mean loads, found with each journal held centred by a stiff spring in
-place of its film (engine_model/equilibrium.py, held_journal_loads: the load of a centred
-journal, also where the film alone could not carry it). The film's speed is the gear's
-nominal speed. Then the
-closed forms of engine_model/physics/journal.py: eps and the attitude from W(eps), the
+equilibrium of the mean loads, the one its film and dry contact carry there
+(engine_model/equilibrium.py, journal_loads). The film's speed is the gear's nominal
+speed. Then the closed forms of engine_model/physics/journal.py: eps and the attitude from W(eps), the
 Sommerfeld number S = mu N L D / W (R / c)^2 and the linearised stiffness K_ij (N/m) in
 the frame of the line of centres (r, t).
 """
@@ -16,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .equilibrium import held_journal_loads, journal_film
+from .equilibrium import journal_film, journal_loads
 from .physics.journal import film_coefficients, sommerfeld, static_eccentricity
 from .system import System
 
@@ -48,7 +46,7 @@ def journal_operating_points(sys: System) -> list[JournalOperatingPoint]:
     """The operating point of every journal of ``sys`` (module docstring)."""
     if not sys.has_journals:
         return []
-    loads = np.hypot(*held_journal_loads(sys).T)
+    loads = np.hypot(*journal_loads(sys).T)
     out = []
     for i, element in enumerate(sys.journal_element):
         load = float(loads[i])
