@@ -5,7 +5,8 @@ every deflection zero or what the file's author computed. ``static_equilibrium``
 solves the static force balance of the free joints at ``t_start``, as EXCITE or VALDYN
 start a run:
 
-    Q(q) = g + sum_l tau_l_mean e_l - sum_j F_j(q) g_j(q) - sum_s (p_s + k_s q_s) e_s = 0
+    Q(q) = g + sum_l tau_l_mean e_l - sum_j F_j(q) g_j(q) - sum_s (p_s + k_s q_s) e_s
+           + sum_i F_film,i(q) = 0
     F_j  = k_j f_j(q) (d_j(q) - s_j b_j)   for an element in contact (s_j = +-1), 0 apart
 
 on the free joints (every joint but the drives), with
@@ -18,16 +19,34 @@ on the free joints (every joint but the drives), with
   elements only); d_j includes the cam lift at the start position (rad -> m through the
   cam table), so the valve groups' cam forces at the start load the camshaft;
 - springs and bearings with their preloads p_s and stiffness k_s; gravity g at q0;
+- each journal's static film force F_film,i on its x, y joints: the short-bearing force
+  (physics/journal.py, film_force, as the right-hand side applies it) at the journal's
+  position with no deviation velocity, the gear at its nominal speed, held beyond the
+  eccentricity limit; its dry contact (deflection e = |(x, y)|, clearance c, along -e_r)
+  an element as the others;
 - no damping (a static balance); a run started there has every joint at its nominal
   speed (``System.omega_nominal``: the drives' mean speeds, kinematically compatible).
 
 g_j = d(d_j)/dq is the element's line-of-action row on its active flank plus the cam term
 slope_j e_cam. Solved by Newton's method with the analytic stiffness
 K = sum_j k_j f_j g_j^T g_j + diag(k_s) (the cam curvature and a varying stiffness's slope
-left out of K, not of Q), the contact states fixed in each solve and then corrected
-(an element pulling on its flank changes flank, or lets go if one-sided; an apart one-sided
-element that overlaps closes) until they agree with the forces. Units: the model's
-(rad, m, N m, N).
+left out of K, not of Q), plus each journal's 2 x 2 block on its x, y joints: the film's
+linearised stiffness (film_coefficients' (r, t) matrix turned to x, y; not symmetric:
+cross-coupled) and, in contact, the dry contact's k u u^T + F / e (1 - u u^T); the contact
+states fixed in each solve and then corrected (an element pulling on its flank changes
+flank, or lets go if one-sided; an apart one-sided element that overlaps closes) until they
+agree with the forces. Units: the model's (rad, m, N m, N).
+
+Journals start where the closed form puts them (a centred journal's film has a weak
+cross-coupled stiffness and no force): under the load W each carries when held centred
+(held_journal_loads), at the eccentricity eps(W) and the attitude from the load line, in
+the sense of rotation; where W exceeds what the film carries at the eccentricity limit,
+or without a film, on its bushing (e = c, its contact closed). A Newton step that would
+take a journal with its contact apart beyond the limit (where the held film has no radial
+stiffness) is halved until it does not, unless the rest of the train pushes the journal
+harder than the film can carry there: then it goes onto the bushing; one that lets go of
+the bushing goes back where its film carries its push. A loaded dry journal rests on its
+contact; an unloaded one stays where the file puts it.
 
 ``static_start(sys, t_start)`` returns the System whose nominal motion starts at that
 equilibrium (q0 moved by it, so the deviation state still starts at 0).

@@ -411,10 +411,11 @@ def test_the_film_stiffness_in_x_y_is_the_difference_quotient_of_the_film_force(
     """equilibrium.journal_film_stiffness (film_coefficients' (r, t) matrix turned to x, y;
     beyond the limit the held force's turning column only; the limit eps -> 0 at the
     centre) against central differences of film_force on x and y, at positions all round,
-    inside the limit, beyond it (0.6 here) and next to the centre, turning both ways. Step
-    h = 1e-7 c (1e-9 c at the centre point, to stay on one side of it): truncation
-    O(h^2 / e^2) <= 1e-6 relative at e = 1e-4 c... at most 1e-10 elsewhere, round-off
-    1e-16 F / (h K) ~ 1e-9; margin 1e-6 of the matrix's largest entry."""
+    inside the limit, beyond it (0.6 here) and next to the centre, turning both ways;
+    every point 0.05 c or more from the limit's kink. Step h = 1e-7 c (1e-9 c at the point
+    1e-4 c from the centre, to stay on its side): truncation (h / e)^2 / 6 of K, at most
+    2e-12 (e = 0.05 c) and 2e-11 (the centre point); round-off 1e-16 |F| / h with
+    |F| <= K e, at most 1.3e-9 of K; margin 1e-6 of the matrix's largest entry."""
     from engine_model.equilibrium import journal_film_stiffness
     sys_ = build_system(journal_model(tmp_path, 200.0, limit=0.6))
     rng = np.random.default_rng(7)
