@@ -44,8 +44,8 @@ the sense of rotation; where W exceeds what the film carries at the eccentricity
 or without a film, on its bushing (e = c, its contact closed). A Newton step that would
 take a journal with its contact apart beyond the limit (where the held film has no radial
 stiffness) is halved until it does not, unless the rest of the train pushes the journal
-harder than the film can carry there: then it goes onto the bushing; one that lets go of
-the bushing goes back where its film carries its push. A loaded dry journal rests on its
+harder than the film can carry there: then it goes onto the bushing; one that Newton
+takes off the bushing goes back where its film carries its push. A loaded dry journal rests on its
 contact; an unloaded one stays where the file puts it.
 
 ``static_start(sys, t_start)`` returns the System whose nominal motion starts at that
@@ -220,18 +220,26 @@ def _keep_on_film(sys: System, state: np.ndarray, k, Q: np.ndarray, x: np.ndarra
     """Newton's step, halved until no journal with its dry contact apart leaves its film's
     range eps <= limit (beyond it the held film has no radial stiffness), except a journal
     the rest of the train pushes harder than its film can carry at the limit: that one is
-    placed on the bushing instead (_place_for, under that push). Returns (step, the
-    journals whose step was held, whether one went onto the bushing)."""
+    placed on the bushing instead (_place_for, under that push); and one that Newton took
+    off the bushing (its contact closed, e < c: no contact force, the law never pulls) is
+    placed where its film carries the push. Returns (step, the journals whose step was
+    held, whether one was placed)."""
     fx, fy = journal_film_forces(sys, k.q, k.v)
     base = sys.q0 + sys.omega_nominal * t
     full = np.zeros(sys.nv)
     full[free] = step
-    scale, limited, onto = 1.0, [], False
+    scale, limited, placed = 1.0, [], False
     for i, j in enumerate(sys.journal_element):
         omega = k.v[sys.journal_rotation_dof[i]]
-        if state[j] != 0 or sys.journal_viscosity[i] == 0.0 or omega == 0.0:
+        if sys.journal_viscosity[i] == 0.0 or omega == 0.0:
             continue
         jx, jy = sys.journal_x_dof[i], sys.journal_y_dof[i]
+        push = np.array([Q[jx] - fx[i], Q[jy] - fy[i]])   # the rest of the train's, if apart
+        if state[j] != 0:
+            if k.d[j] < sys.journal_clearance[i]:
+                _place_for(sys, i, push, omega, x, state, t)
+                placed = True
+            continue
         reach = sys.journal_eccentricity_limit[i] * sys.journal_clearance[i]
 
         def beyond(f):
@@ -239,17 +247,16 @@ def _keep_on_film(sys: System, state: np.ndarray, k, Q: np.ndarray, x: np.ndarra
                             base[jy] + x[jy] + f * full[jy]) > reach
         if not beyond(scale):
             continue
-        push = np.array([Q[jx] - fx[i], Q[jy] - fy[i]])       # the rest of the train's
         if static_eccentricity(float(np.hypot(*push)), omega, **journal_film(sys, i))[0] \
                 > sys.journal_eccentricity_limit[i]:
-            onto = _place_for(sys, i, push, omega, x, state, t)
+            placed = _place_for(sys, i, push, omega, x, state, t)
             continue
         for _ in range(MAX_HALVINGS):
             if not beyond(scale):
                 break
             scale *= 0.5
         limited.append(i)
-    return step * scale, limited, onto
+    return step * scale, limited, placed
 
 
 def static_equilibrium(sys: System, t_start: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -296,14 +303,15 @@ def _solve(sys: System, t: float, place_journals: bool) -> tuple[np.ndarray, np.
             except np.linalg.LinAlgError:
                 raise EngineModelError("no static equilibrium: the stiffness matrix of the "
                                        "free joints is singular") from None
-            limited, onto = (), False
+            limited, placed = (), False
             if st.has_journals:
-                step, limited, onto = _keep_on_film(st, state, k, Q, x, free, step, t)
-            if onto:                      # a film could not carry its journal: on the bushing
+                step, limited, placed = _keep_on_film(st, state, k, Q, x, free, step, t)
+            if placed:                    # a journal onto its bushing or off it
                 rhs.state = state
                 continue
             x[free] += step
-            if not limited and np.max(np.abs(step)) <= STEP_TOL * (1 + np.max(np.abs(x[free]))):
+            small = np.max(np.abs(step)) <= STEP_TOL * (1 + np.max(np.abs(x[free])))
+            if small and not limited:
                 break
         else:
             if limited:
@@ -318,6 +326,9 @@ def _solve(sys: System, t: float, place_journals: bool) -> tuple[np.ndarray, np.
         k, F, Q, *_ = rhs.forces(t, x)
         spring = np.where(state != 0, F, 0.0)
         pulls = st.mesh_switching & (state != 0) & (spring * state < 0)
+        if st.has_journals:               # a dry contact's law never pulls: its spring tells
+            je = st.journal_element
+            pulls[je] = (state[je] != 0) & (k.d[je] < st.mesh_half_backlash[je])
         onto = np.where(st.mesh_drive_flank | st.mesh_two_sided, 1, -1)   # the flank it can touch
         closes = st.mesh_switching & (state == 0) & np.where(
             onto > 0, k.d > st.mesh_half_backlash, k.d_back < -st.mesh_half_backlash)
@@ -338,13 +349,6 @@ def _solve(sys: System, t: float, place_journals: bool) -> tuple[np.ndarray, np.
         new[pulls & st.mesh_two_sided] *= -1
         new[pulls & ~st.mesh_two_sided] = 0
         new[closes] = onto[closes]
-        if st.has_journals:               # off the bushing: where the film carries the push
-            fx, fy = journal_film_forces(st, k.q, k.v)
-            for i, j in enumerate(st.journal_element):
-                if pulls[j] and st.journal_viscosity[i] != 0.0:
-                    push = F[j] * np.array([k.journal_ux[i], k.journal_uy[i]]) \
-                        - np.array([fx[i], fy[i]])
-                    _place_for(st, i, push, k.v[st.journal_rotation_dof[i]], x, new, t)
         state = new
     raise EngineModelError("static equilibrium: the contact states do not settle (no element "
                            "assignment balances the mean loads)")

@@ -4,9 +4,9 @@
 The bearing load W is the force the rest of the train puts on the journal in the static
 equilibrium of the mean loads, the one its film and dry contact carry there
 (engine_model/equilibrium.py, journal_loads). The film's speed is the gear's nominal
-speed. Then the closed forms of engine_model/physics/journal.py: eps and the attitude from W(eps), the
-Sommerfeld number S = mu N L D / W (R / c)^2 and the linearised stiffness K_ij (N/m) in
-the frame of the line of centres (r, t).
+speed. Then the closed forms of engine_model/physics/journal.py: eps and the attitude from
+W(eps), the Sommerfeld number S = mu N L D / W (R / c)^2 and the linearised stiffness K_ij
+(N/m) in the frame of the line of centres (r, t).
 """
 from __future__ import annotations
 

@@ -507,28 +507,38 @@ def test_a_dry_journal_sits_on_its_bushing_and_an_unloaded_one_stays(tmp_path):
     assert state.tolist() == [0] and (free.q0 + phi)[:2].tolist() == [0.0, 0.2 * C]
 
 
-def test_newton_keeps_the_journal_on_its_film_from_a_poor_start(tmp_path, monkeypatch):
-    """Started from a thousandth of the load (eps 0.002, the attitude near 90 deg) towards
-    eps 0.59 just inside the limit 0.6, Newton's steps overshoot beyond the limit, where the
-    held film has no radial stiffness: they are halved, and the solution is still the
-    closed form's (static_margin). With too few iterations for that, the error names the
-    journal and what held it (one line)."""
+@pytest.mark.parametrize("start", [1e-3, 10.0, 100.0])
+def test_newton_keeps_the_journal_on_its_film_from_a_poor_start(tmp_path, monkeypatch,
+                                                                start):
+    """Started as if the load were ``start`` times what it is, towards eps 0.59 just inside
+    the limit 0.6: from a thousandth (eps 0.002, the attitude near 90 deg) Newton's steps
+    overshoot beyond the limit, where the held film has no radial stiffness, and are
+    halved; from ten and a hundred times (on the bushing, beyond the film's capacity)
+    Newton takes the journal off the bushing, where the contact has no force, and it is
+    placed back on its film. Each time the solution is the closed form's (static_margin).
+    With too few iterations for the halved steps, the error names the journal and what
+    held it (one line)."""
     import engine_model.equilibrium as equilibrium
     from engine_model.errors import EngineModelError
     load = load_for(0.59)
     sys_ = build_system(journal_model(tmp_path, load, limit=0.6))
     centred = equilibrium.held_journal_loads
     monkeypatch.setattr(equilibrium, "held_journal_loads",
-                        lambda s, t=0.0: 1e-3 * centred(s, t))
+                        lambda s, t=0.0: start * centred(s, t))
     phi, state = equilibrium.static_equilibrium(sys_)
-    assert np.hypot(*(sys_.q0 + phi)[:2]) == pytest.approx(0.59 * C,
-                                                            abs=static_margin(0.59, load))
-    monkeypatch.setattr(equilibrium, "MAX_NEWTON", 2)
-    with pytest.raises(EngineModelError) as info:
-        equilibrium.static_equilibrium(sys_)
-    assert str(info.value) == ("static equilibrium: journal 'journal on g_x g_y' is held at "
-                               "its eccentricity limit 0.6: Newton's method did not converge "
-                               "in 2 iterations")
+    x, y = (sys_.q0 + phi)[:2]
+    margin = static_margin(0.59, load)
+    assert state.tolist() == [0]
+    assert math.hypot(x, y) == pytest.approx(0.59 * C, abs=margin)
+    assert math.atan2(x, -y) == pytest.approx(math.atan2(math.pi * math.sqrt(1 - 0.59 ** 2),
+                                                         4 * 0.59), abs=margin / (0.59 * C))
+    if start < 1:
+        monkeypatch.setattr(equilibrium, "MAX_NEWTON", 2)
+        with pytest.raises(EngineModelError) as info:
+            equilibrium.static_equilibrium(sys_)
+        assert str(info.value) == ("static equilibrium: journal 'journal on g_x g_y' is held "
+                                   "at its eccentricity limit 0.6: Newton's method did not "
+                                   "converge in 2 iterations")
 
 
 @pytest.mark.parametrize("backend", ["scipy", "compiled"])
