@@ -221,7 +221,8 @@ def test_a_loaded_journal_settles_at_the_static_eccentricity(tmp_path, eps):
     of M, K, C from film_coefficients: 89 /s at eps 0.3, 575 /s at 0.9), so the transient
     has decayed to e^-25 ~ 1e-11 of its start (times the eigenvector conditioning, below
     10 here); what remains is the integration's error at rtol 1e-9 (G rtol, G < 100:
-    test_compiled.py): margin 1e-6 on eps and on the angle."""
+    test_compiled.py): margin 1e-6 on eps and on the angle, and 1e-6 c from the static
+    start's position (static_margin's 1e-9 e beside it)."""
     K, Cm = film_coefficients(eps, OMEGA, **FILM)
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-K / MASS, -Cm / MASS]])
     sigma = -np.linalg.eigvals(A).real.max()
@@ -233,6 +234,8 @@ def test_a_loaded_journal_settles_at_the_static_eccentricity(tmp_path, eps):
     assert math.hypot(x, y) / C == pytest.approx(ratio, abs=1e-6)
     assert math.atan2(x, -y) == pytest.approx(attitude, abs=1e-6)
     assert len(run.event_t) == 0                  # the film carries it: no dry contact
+    static = em.simulate(model, 1e-4, initial="static").positions[0, :2]   # where it settles
+    np.testing.assert_allclose(static, [x, y], rtol=0, atol=1e-6 * C)
 
 
 def test_dry_contacts_are_located_and_the_energy_balances(tmp_path):
@@ -336,10 +339,10 @@ def test_the_reference_engine_runs_on_oil_film_idler_bushings(tmp_path):
 
 
 def test_check_prints_each_journals_operating_point(tmp_path):
-    """`check`: the journal's load (the mean load on its carrier, 200 N here, found with the
-    journal held by a stiff spring: W / STIFF = 2e-11 m of displacement changes nothing
-    else in this model, so W to 1e-9), the closed form's eccentricity, attitude, Sommerfeld
-    number and film stiffness at the nominal speed, as printed (4 to 6 digits)."""
+    """`check`: the journal's load (the mean load on its carrier, 200 N here, what its film
+    carries at the static equilibrium: to 1e-9, RESIDUAL_RTOL), the closed form's
+    eccentricity, attitude, Sommerfeld number and film stiffness at the nominal speed, as
+    printed (4 to 6 digits)."""
     from click.testing import CliRunner
     from engine_model.cli import main
     path = tmp_path / "journal.urdf"
@@ -402,3 +405,4 @@ def test_in_a_steady_orbit_the_film_takes_out_what_the_load_puts_in(tmp_path):
                                atol=1e-6 * C)
     assert film == pytest.approx(work, rel=2e-6)
     assert len(run.event_t) == 0
+
