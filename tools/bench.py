@@ -672,8 +672,8 @@ def case_targets(args, results):
         print(f"  {label}: {value:.2f}", flush=True)
     if not args.quick:
         # the efficiency where it counts: the study's own sweep (135 cases, its workers'
-        # start paid once), 1 worker against 2; the study adds its ranking and charts after
-        # it, serial work of the driver, given apart
+        # start paid once), 1 worker against 2 (the study adds its ranking and charts after
+        # it, about 2 s of the driver's serial work, which is not the sweep's)
         sweep_1, sweep_2 = (benchmarks.sweep_wall(URDF / "timing_train_i6.urdf", speeds,
                                                   STUDY_PHASES, 1, workers=w, repeat=repeat)
                             for w in (1, 2))
@@ -681,8 +681,6 @@ def case_targets(args, results):
         rows.append((f"sweep efficiency 1 -> 2 workers, the study's sweep ({n} cases)",
                      100 * eff, ">= 90 %", eff >= 0.9,
                      f"{sweep_1:.1f} s with 1 worker, {sweep_2:.1f} s with 2"))
-        rows.append(("the study 1 + 1 after its sweep (ranking, verdict, charts): s",
-                     walls[1] - sweep_2, "", None, f"of the study's {walls[1]:.1f} s: serial"))
         case_e(args, results)
         eff = results["e"].get("timing train, study-like cases")
         if eff:
@@ -697,10 +695,8 @@ def case_targets(args, results):
                 rows.append((f"memory, {label}", mb, "<= 100 MB", mb <= 100, ""))
     print(f"\n  {'target':<66s} {'value':>9s} {'bound':>9s}  met")
     for label, value, bound, met, note in rows:
-        verdict = "   " if met is None else "yes" if met else "NO "
-        print(f"  {label:<66s} {value:9.2f} {bound:>9s}  {verdict}  {note}")
-    results["targets"] = [dict(target=r[0], value=r[1], bound=r[2],
-                               met=None if r[3] is None else bool(r[3]), note=r[4])
+        print(f"  {label:<66s} {value:9.2f} {bound:>9s}  {'yes' if met else 'NO '}  {note}")
+    results["targets"] = [dict(target=r[0], value=r[1], bound=r[2], met=bool(r[3]), note=r[4])
                           for r in rows]
 
 
