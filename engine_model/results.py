@@ -170,21 +170,28 @@ def decimated(run: Run, keep: str, rate: float | None = None,
     if keep == "full":      # (a run read from a decimated file stays what it is)
         return dataclasses.replace(run, meta={"keep": "full", "keep_rate": 0.0, **run.meta})
     meta = {**run.meta, "keep": keep, "keep_rate": rate}
+    meta.pop("keep_from", None)         # (simulate notes the start it computed for)
     if start is not None:
         meta["keep_from"] = start
-    return dataclasses.replace(select_rows(run, kept_samples(run.t, keep, rate, start)),
-                               meta=meta)
+    rows = kept_samples(run.t, keep, rate, start)
+    if np.isnan(np.asarray(run.kinetic_energy)[rows]).any():
+        from .errors import EngineModelError
+        raise EngineModelError(
+            f"the run's energies were computed for other samples than keep '{keep}' at "
+            f"{rate:g} samples/s{'' if start is None else f' from {start:g} s'} keeps: give "
+            f"the keep, keep_rate and keep_from that simulate was given")
+    return dataclasses.replace(select_rows(run, rows), meta=meta)
 
 
 def save_run(run: Run, path: str | Path, keep: str = "full", output_rate: float | None = None,
-             impacts: dict | None = None) -> None:
+             impacts: dict | None = None, keep_from: float | None = None) -> None:
     """Write ``run`` to ``path``, with the samples ``keep`` keeps (decimated; contact changes
     always) and the impact table ``impacts`` (columns IMPACT_COLUMNS and "arct", or None).
     The HDF5 image is built in memory and then written through
     a temporary file in the same folder and a rename, so that a crash or a full disk never
     leaves a partial file under the final name (and HDF5 never sees a failing disk)."""
     from .atomic import write_bytes
-    write_bytes(Path(path), run_image(run, keep, output_rate, impacts))
+    write_bytes(Path(path), run_image(run, keep, output_rate, impacts, keep_from=keep_from))
 
 
 def run_image(run: Run, keep: str = "full", output_rate: float | None = None,

@@ -332,6 +332,38 @@ def test_a_bad_keep_of_simulate_is_refused():
         em.simulate(model, SHORT["t_end"], keep="decimated", keep_from=float("nan"))
 
 
+def test_keep_from_keeps_the_samples_from_its_start_and_the_file_says_so(tmp_path):
+    """simulate(keep="decimated", keep_from=S) computes the energies at kept_samples' rows
+    from S on and notes S; a file written with that S keeps those rows (and says keep_from
+    S), one written for other rows is refused in one line (it would hold the NaN of the
+    samples whose energies were not computed), nothing written."""
+    from engine_model.results import kept_samples
+    model = em.load_model(IDLER)
+    start = 0.02
+    run = em.simulate(model, SHORT["t_end"], keep="decimated", keep_from=start)
+    rows = kept_samples(run.t, "decimated", None, start)
+    assert run.meta["keep_from"] == start and run.t[rows[0]] >= start
+    assert np.isfinite(run.kinetic_energy[rows]).all()
+    assert np.isnan(run.kinetic_energy[run.t < start]).all()
+    save_run(run, tmp_path / "tail.h5", keep="decimated", keep_from=start)
+    back = em.load_run(tmp_path / "tail.h5")
+    assert back.meta["keep_from"] == start
+    np.testing.assert_array_equal(back.t, run.t[rows])
+    np.testing.assert_array_equal(back.kinetic_energy, run.kinetic_energy[rows])
+    with pytest.raises(em.EngineModelError, match=r"^the run's energies were computed for "
+                                                  r"other samples than keep 'decimated' at "
+                                                  r"2000 samples/s keeps: give the keep, "
+                                                  r"keep_rate and keep_from that simulate "
+                                                  r"was given$"):
+        save_run(run, tmp_path / "all.h5", keep="decimated")
+    assert [p.name for p in tmp_path.iterdir()] == ["tail.h5"]
+    # the file's run written again from its own first sample: no start of its own to note
+    save_run(back, tmp_path / "again.h5", keep="decimated")
+    again = em.load_run(tmp_path / "again.h5")
+    assert "keep_from" not in again.meta
+    np.testing.assert_array_equal(again.t, back.t[kept_samples(back.t, "decimated")])
+
+
 def test_a_metrics_only_record_keeps_the_ends_the_changes_and_the_impacts(tmp_path):
     run = em.simulate(em.load_model(IDLER), SHORT["t_end"])
     from engine_model.impact_table import impact_table
